@@ -1,0 +1,65 @@
+# Neural Density Imitation with SAC (Kim et al., NeurIPS 2021). Override any entry on the
+# command line, e.g.  python examples/ndi_sac.py density.model=ebm reward.lambda_f=0 seed=3
+env:
+  name: torchrl_ndi/PointReach-v0   # Gymnasium id; Hopper-v5 once shipped experts exist
+  max_episode_steps: 50             # evaluation rollout limit (1000 on MuJoCo)
+
+demonstrations:
+  path: null            # a file from torchrl_ndi.data.save_demonstrations; null = built-in expert
+  num_trajectories: 1   # the paper uses 1, 4, 10, 25; sub-sampled by `seed`
+
+density:
+  model: made           # made | ebm
+  hidden_sizes: [256, 256]
+  num_components: 1     # MADE: Gaussians per conditional
+  spectral_norm: true
+  epochs: 200           # paper: Adam 1e-4, batch 256, 200 epochs
+  batch_size: 256
+  lr: 1.0e-4
+  validation_fraction: 0.1
+  ssm_variant: ssm_vr   # EBM: ssm | ssm_vr
+
+reward:
+  lambda_f: 0.005       # MI reward weight (paper, MuJoCo)
+  critic: fixed         # fixed (Gaussian kernel) | learned (NWJ)
+  bandwidth: 1.0        # fixed critic: kernel width in state std-devs
+  critic_lr: 3.0e-4     # learned critic
+  floor_margin: 20.0    # log q floor = min expert log q - margin (nats)
+  absorbing_states: true
+
+sac:
+  total_frames: 20000
+  init_random_frames: 1000
+  frames_per_batch: 50
+  utd_ratio: 1.0        # gradient updates per env frame
+  batch_size: 256
+  buffer_size: 1000000
+  gamma: 0.99
+  tau: 0.005
+  actor_lr: 3.0e-4
+  critic_lr: 3.0e-4
+  alpha_lr: 3.0e-4
+  hidden_sizes: [256, 256]
+
+eval:
+  interval: 2000        # env frames between evaluations
+  episodes: 5
+
+logger:
+  backend: csv          # csv | tensorboard | wandb | '' (none)
+  exp_name: ndi_sac
+  log_dir: runs
+
+checkpoint:
+  interval: 5000        # env frames between checkpoints
+  resume: true
+
+seed: 0
+device: cpu             # cpu | cuda
+progress: true
+
+hydra:
+  run:
+    dir: ${logger.log_dir}/${logger.exp_name}/${env.name}/${density.model}_seed${seed}
+  job:
+    chdir: false

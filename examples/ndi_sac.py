@@ -1,0 +1,202 @@
+"""Neural Density Imitation (NDI) with SAC, top to bottom.
+
+Kim, Jindal, Song, Song, Sui, Ermon, "Imitation with Neural Density Models", NeurIPS 2021.
+
+    python examples/ndi_sac.py                                   # PointReach, MADE, 1 demo
+    python examples/ndi_sac.py density.model=ebm reward.lambda_f=0.01 seed=1
+    python examples/ndi_sac.py env.name=Hopper-v5 env.max_episode_steps=1000 \
+        demonstrations.path=hopper_demos.pt sac.total_frames=1000000
+
+Phase 1 fits a density q(s, a) to the expert's state-action pairs. Phase 2 runs SAC on
+the reward log q(s, a) + lambda_f * r_f (the MI term of the SAELBO), computed by
+replay-buffer transforms at sample time; SAC's learned temperature supplies the policy
+entropy term. Re-running the same command resumes from the run folder's checkpoint.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+import hydra
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.record.loggers import get_logger
+from tqdm.auto import tqdm
+
+from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
+from torchrl_ndi.atomic_io import atomic_torch_save
+from torchrl_ndi.data import expert_demonstrations
+from torchrl_ndi.density import MADE, EnergyModel, load_density, save_density
+from torchrl_ndi.envs import make_env
+from torchrl_ndi.objectives import DensityNLLLoss, NWJCriticLoss, SlicedScoreMatchingLoss
+from torchrl_ndi.training import Checkpointer, evaluate_policy, fit_density
+from torchrl_ndi.transforms import GaussianKernelCritic, LearnedCritic, density_reward_floor, ndi_reward
+
+log = logging.getLogger("ndi_sac")
+
+
+@hydra.main(config_path="config", config_name="ndi_sac", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    device = torch.device(cfg.device)
+    torch.manual_seed(cfg.seed)
+
+    # ---- Expert demonstrations, sub-sampled by seed as in the paper's protocol -------------
+    demos = expert_demonstrations(
+        cfg.env.name, num_trajectories=cfg.demonstrations.num_trajectories,
+        seed=cfg.seed, path=cfg.demonstrations.path,
+    ).to(device)
+    obs_dim, act_dim = demos["observation"].shape[-1], demos["action"].shape[-1]
+
+    # ---- Phase 1: density estimation (cached in the run folder) ----------------------------
+    density_path = run_dir / "density.pt"
+    if density_path.exists():
+        density = load_density(density_path, map_location=device)
+    else:
+        hidden = tuple(cfg.density.hidden_sizes)
+        if cfg.density.model == "made":
+            density = MADE(obs_dim, act_dim, hidden_sizes=hidden, num_components=cfg.density.num_components,
+                           spectral_norm=cfg.density.spectral_norm).to(device)
+            density_loss = DensityNLLLoss(density)
+        elif cfg.density.model == "ebm":
+            density = EnergyModel(obs_dim, act_dim, hidden_sizes=hidden,
+                                  spectral_norm=cfg.density.spectral_norm).to(device)
+            density_loss = SlicedScoreMatchingLoss(density, variant=cfg.density.ssm_variant)
+        else:
+            raise ValueError(f"density.model must be 'made' or 'ebm', got {cfg.density.model!r}.")
+        fit_density(density_loss, demos, epochs=cfg.density.epochs, batch_size=cfg.density.batch_size,
+                    lr=cfg.density.lr, validation_fraction=cfg.density.validation_fraction,
+                    seed=cfg.seed, progress=cfg.progress)
+        save_density(density, density_path)
+
+    # ---- The NDI reward: log q + lambda_f * r_f, with absorbing states ---------------------
+    if cfg.reward.critic == "fixed":
+        critic = GaussianKernelCritic(obs_dim, bandwidth=cfg.reward.bandwidth)
+    elif cfg.reward.critic == "learned":
+        critic = LearnedCritic(obs_dim)
+    else:
+        raise ValueError(f"reward.critic must be 'fixed' or 'learned', got {cfg.reward.critic!r}.")
+    critic = critic.to(device)
+    critic.fit_standardization(demos["observation"])
+    floor = density_reward_floor(density, demos, margin=cfg.reward.floor_margin)
+    reward_transform = ndi_reward(density, critic, lambda_f=cfg.reward.lambda_f, gamma=cfg.sac.gamma,
+                                  reward_floor=floor, absorbing_states=cfg.reward.absorbing_states)
+
+    # ---- Environments, SAC agent and its loss ------------------------------------------------
+    train_env = make_env(cfg.env.name, device=device, seed=cfg.seed)
+    eval_env = make_env(cfg.env.name, device=device, seed=cfg.seed + 10_000)
+    obs_spec, action_spec = train_env.observation_spec["observation"], train_env.action_spec
+    actor = make_sac_actor(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes), device=device)
+    qvalue = make_sac_qvalue(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes), device=device)
+    loss, target_updater = make_sac_loss(actor, qvalue, gamma=cfg.sac.gamma, tau=cfg.sac.tau,
+                                         action_spec=action_spec)
+    actor_opt = torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), lr=cfg.sac.actor_lr)
+    critic_opt = torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), lr=cfg.sac.critic_lr)
+    alpha_opt = torch.optim.Adam([loss.log_alpha], lr=cfg.sac.alpha_lr)
+    optimizers = {"actor_opt": actor_opt, "critic_opt": critic_opt, "alpha_opt": alpha_opt}
+    if cfg.reward.critic == "learned":
+        mi_loss = NWJCriticLoss(critic)
+        optimizers["mi_critic_opt"] = torch.optim.Adam(critic.parameters(), lr=cfg.reward.critic_lr)
+
+    # ---- Replay buffer: raw transitions in, NDI rewards computed at sample time ------------
+    replay_buffer = TensorDictReplayBuffer(
+        storage=LazyTensorStorage(cfg.sac.buffer_size, device=device),
+        batch_size=cfg.sac.batch_size,
+        transform=reward_transform,
+    )
+
+    # ---- Resume --------------------------------------------------------------------------------
+    checkpointer = Checkpointer(run_dir / "checkpoint.pt")
+    stateful = {"loss": loss, "replay_buffer": replay_buffer, "critic": critic, **optimizers}
+    frames, best_imitation = 0, -float("inf")
+    if cfg.checkpoint.resume and checkpointer.exists():
+        counters = checkpointer.restore(stateful)
+        frames, best_imitation = int(counters["frames"]), float(counters["best_imitation"])
+        train_env.set_seed(cfg.seed + frames)
+        log.info("resumed from %s at %d frames", checkpointer.path, frames)
+
+    logger = None
+    if cfg.logger.backend:
+        logger = get_logger(cfg.logger.backend, logger_name=str(run_dir), experiment_name="logs",
+                            **({"project": "torchrl-ndi"} if cfg.logger.backend == "wandb" else {}))
+        logger.log_hparams(OmegaConf.to_container(cfg, resolve=True))
+
+    remaining = cfg.sac.total_frames - frames
+    if remaining > 0:
+        collector = Collector(
+            train_env, actor, frames_per_batch=cfg.sac.frames_per_batch, total_frames=remaining,
+            init_random_frames=max(0, cfg.sac.init_random_frames - frames), device=device,
+        )
+    else:
+        collector = []
+    bar = tqdm(total=cfg.sac.total_frames, initial=frames, desc="NDI-SAC", disable=not cfg.progress)
+    updates_owed, start = 0.0, time.perf_counter()
+
+    # ---- Phase 2: SAC on the NDI reward ----------------------------------------------------------
+    for data in collector:
+        replay_buffer.extend(data.reshape(-1))
+        frames += data.numel()
+        bar.update(data.numel())
+        metrics = {}
+        if frames >= cfg.sac.init_random_frames:
+            updates_owed += data.numel() * cfg.sac.utd_ratio
+            while updates_owed >= 1:
+                updates_owed -= 1
+                batch = replay_buffer.sample()
+                loss_td = loss(batch)
+                actor_opt.zero_grad(); loss_td["loss_actor"].backward(); actor_opt.step()
+                critic_opt.zero_grad(); loss_td["loss_qvalue"].backward(); critic_opt.step()
+                alpha_opt.zero_grad(); loss_td["loss_alpha"].backward(); alpha_opt.step()
+                target_updater.step()
+                if cfg.reward.critic == "learned":
+                    mi_td = mi_loss(batch)
+                    optimizers["mi_critic_opt"].zero_grad(); mi_td["loss_critic"].backward()
+                    optimizers["mi_critic_opt"].step()
+                    metrics["train/mi_estimate"] = mi_td["mi_estimate"].item()
+            metrics.update({
+                "train/loss_actor": loss_td["loss_actor"].item(),
+                "train/loss_qvalue": loss_td["loss_qvalue"].item(),
+                "train/alpha": loss_td["alpha"].item(),
+                "train/entropy": loss_td["entropy"].item(),
+                "train/ndi_reward": batch["next", "reward"].mean().item(),
+            })
+
+        # Deterministic evaluation on the true env reward; keep the best imitator.
+        if frames % cfg.eval.interval < data.numel() or frames >= cfg.sac.total_frames:
+            result = evaluate_policy(eval_env, actor, num_episodes=cfg.eval.episodes,
+                                     max_steps=cfg.env.max_episode_steps, imitation_reward=reward_transform)
+            imitation = result.imitation_returns.mean().item()
+            metrics.update({"eval/return": result.mean_return, "eval/return_std": result.std_return,
+                            "eval/imitation_return": imitation, "eval/episode_length": result.lengths.float().mean().item()})
+            if imitation > best_imitation:
+                best_imitation = imitation
+                atomic_torch_save({"actor": actor.state_dict(), "frames": frames, "eval_return": result.mean_return,
+                                   "imitation_return": imitation}, run_dir / "best_policy.pt")
+            bar.set_postfix(ret=f"{result.mean_return:.1f}", imit=f"{imitation:.1f}")
+            log.info("frames %d: eval return %.2f +- %.2f, imitation return %.2f",
+                     frames, result.mean_return, result.std_return, imitation)
+        if logger is not None:
+            for name, value in metrics.items():
+                logger.log_scalar(name, value, step=frames)
+            logger.log_scalar("train/fps", (frames - bar.n + bar.n) / max(time.perf_counter() - start, 1e-9), step=frames)
+        if frames % cfg.checkpoint.interval < data.numel() or frames >= cfg.sac.total_frames:
+            checkpointer.save(stateful, frames=frames, best_imitation=best_imitation)
+        collector.update_policy_weights_()
+    bar.close()
+    if remaining > 0:
+        collector.shutdown()
+
+    final = evaluate_policy(eval_env, actor, num_episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps)
+    log.info("final eval return %.2f +- %.2f over %d episodes", final.mean_return, final.std_return,
+             cfg.eval.episodes)
+    atomic_torch_save({"actor": actor.state_dict(), "frames": frames, "eval_return": final.mean_return},
+                      run_dir / "final_policy.pt")
+    return final.mean_return
+
+
+if __name__ == "__main__":
+    main()

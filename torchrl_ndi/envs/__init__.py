@@ -1,0 +1,16 @@
+"""Small environments of the package, registered with Gymnasium on import."""
+import gymnasium as gym
+
+from torchrl_ndi.envs.point_reach import (
+    POINT_REACH_ID,
+    PointReachEnv,
+    PointReachExpert,
+    make_point_reach_expert,
+)
+
+if POINT_REACH_ID not in gym.registry:
+    gym.register(id=POINT_REACH_ID, entry_point=PointReachEnv, max_episode_steps=50)
+
+from torchrl_ndi.envs.factory import make_env  # noqa: E402
+
+__all__ = ["make_env", "POINT_REACH_ID", "PointReachEnv", "PointReachExpert", "make_point_reach_expert"]

@@ -1,0 +1,82 @@
+"""Resumable training checkpoints, written atomically and read back without pickle."""
+from __future__ import annotations
+
+import logging
+import os
+from pathlib import Path
+from typing import Any, Protocol
+
+import torch
+
+from torchrl_ndi.atomic_io import atomic_torch_save
+
+__all__ = ["Checkpointer"]
+
+logger = logging.getLogger(__name__)
+
+
+class _Stateful(Protocol):
+    def state_dict(self) -> dict: ...
+
+    def load_state_dict(self, state_dict: dict) -> Any: ...
+
+
+class Checkpointer:
+    """Saves and restores the ``state_dict`` of every named object of a run in one file.
+
+    The file is replaced atomically (write, then rename), so a run killed while saving
+    keeps its previous checkpoint. It is read with ``torch.load(weights_only=True)``.
+    The torch RNG state is saved too; an environment's own RNG is not (Gymnasium does not
+    expose it), so a resumed run reseeds its env and is repeatable but not bitwise equal to
+    an uninterrupted one.
+
+    Args:
+        path: the checkpoint file.
+
+    Examples:
+        >>> import tempfile, torch
+        >>> from torchrl_ndi.training import Checkpointer
+        >>> net = torch.nn.Linear(2, 2)
+        >>> ckpt = Checkpointer(tempfile.mkdtemp() + "/ckpt.pt")
+        >>> _ = ckpt.save({"net": net}, step=10)
+        >>> ckpt.restore({"net": net})["step"]
+        10
+    """
+
+    def __init__(self, path: str | os.PathLike) -> None:
+        self.path = Path(path)
+
+    def exists(self) -> bool:
+        return self.path.is_file()
+
+    def save(self, objects: dict[str, _Stateful], **counters: int | float) -> Path:
+        """Writes ``{name: obj.state_dict()}``, the given counters and the torch RNG state."""
+        payload = {
+            "objects": {name: obj.state_dict() for name, obj in objects.items()},
+            "counters": dict(counters),
+            "torch_rng": torch.get_rng_state(),
+        }
+        path = atomic_torch_save(payload, self.path)
+        logger.info("checkpoint written to %s (%s)", path, counters)
+        return path
+
+    def restore(self, objects: dict[str, _Stateful]) -> dict:
+        """Loads every named object from the checkpoint; returns the saved counters.
+
+        Raises:
+            FileNotFoundError: there is no checkpoint.
+            KeyError: the checkpoint lacks one of ``objects`` (it belongs to another run).
+        """
+        if not self.exists():
+            raise FileNotFoundError(f"No checkpoint at {self.path}.")
+        payload = torch.load(self.path, map_location="cpu", weights_only=True)
+        missing = set(objects) - set(payload["objects"])
+        if missing:
+            raise KeyError(
+                f"The checkpoint {self.path} has no state for {sorted(missing)}; it was written by "
+                "another kind of run. Use another run folder or delete the checkpoint."
+            )
+        for name, obj in objects.items():
+            obj.load_state_dict(payload["objects"][name])
+        torch.set_rng_state(payload["torch_rng"])
+        return payload["counters"]

@@ -1,0 +1,80 @@
+"""Deterministic evaluation of a policy on the true environment reward."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.envs import EnvBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+__all__ = ["EvaluationResult", "evaluate_policy"]
+
+
+@dataclass
+class EvaluationResult:
+    """Per-episode returns of an evaluation.
+
+    Attributes:
+        returns: true env return of each episode.
+        lengths: length of each episode.
+        imitation_returns: return of each episode under the imitation reward (when a
+            reward transform was given), used for the paper's model selection.
+        rollouts: the episodes themselves (flat transitions), for further metrics.
+    """
+
+    returns: torch.Tensor
+    lengths: torch.Tensor
+    imitation_returns: torch.Tensor | None
+    rollouts: list[TensorDictBase]
+
+    @property
+    def mean_return(self) -> float:
+        return self.returns.mean().item()
+
+    @property
+    def std_return(self) -> float:
+        return self.returns.std(unbiased=False).item()
+
+
+@torch.no_grad()
+def evaluate_policy(
+    env: EnvBase,
+    policy,
+    *,
+    num_episodes: int,
+    max_steps: int,
+    imitation_reward=None,
+    exploration_type: ExplorationType = ExplorationType.DETERMINISTIC,
+) -> EvaluationResult:
+    """Runs ``num_episodes`` episodes of ``policy`` (deterministic by default) on ``env``.
+
+    Args:
+        env: the evaluation env, returning the true task reward at ``("next", "reward")``.
+        policy: a TorchRL policy.
+
+    Keyword Args:
+        num_episodes: episodes to run.
+        max_steps: step limit of each episode.
+        imitation_reward: optional transform (e.g. ``Compose(DensityReward, MIReward)``)
+            applied to a copy of each episode to score it under the imitation reward.
+        exploration_type: defaults to ``DETERMINISTIC`` (the squashed mean action).
+    """
+    if num_episodes < 1:
+        raise ValueError(f"num_episodes must be >= 1, got {num_episodes}.")
+    returns, lengths, imitation, rollouts = [], [], [], []
+    with set_exploration_type(exploration_type):
+        for _ in range(num_episodes):
+            rollout = env.rollout(max_steps, policy, break_when_any_done=True).reshape(-1)
+            returns.append(rollout["next", "reward"].sum().item())
+            lengths.append(rollout.shape[0])
+            if imitation_reward is not None:
+                scored = imitation_reward(rollout.clone())
+                imitation.append(scored["next", "reward"].sum().item())
+            rollouts.append(rollout)
+    return EvaluationResult(
+        returns=torch.tensor(returns),
+        lengths=torch.tensor(lengths),
+        imitation_returns=torch.tensor(imitation) if imitation_reward is not None else None,
+        rollouts=rollouts,
+    )

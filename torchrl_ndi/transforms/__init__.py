@@ -1,0 +1,20 @@
+"""TorchRL transforms that compute NDI's reward: density reward, MI reward, absorbing states."""
+from torchrl_ndi.transforms.absorbing import AbsorbingStateReward
+from torchrl_ndi.transforms.critics import GaussianKernelCritic, LearnedCritic, MICritic
+from torchrl_ndi.transforms.density_reward import DensityReward
+from torchrl_ndi.transforms.mi_reward import MIReward, mi_reward_terms
+from torchrl_ndi.transforms.ndi_reward import density_reward_floor, ndi_reward
+from torchrl_ndi.transforms.reward_writing import RewardMode
+
+__all__ = [
+    "AbsorbingStateReward",
+    "DensityReward",
+    "GaussianKernelCritic",
+    "LearnedCritic",
+    "MICritic",
+    "MIReward",
+    "RewardMode",
+    "density_reward_floor",
+    "mi_reward_terms",
+    "ndi_reward",
+]

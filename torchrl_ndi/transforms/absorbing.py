@@ -1,0 +1,112 @@
+"""Early termination with a learned reward: the value of the absorbing state after a fall."""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
+from torchrl.envs.transforms import Transform
+
+__all__ = ["AbsorbingStateReward"]
+
+
+class AbsorbingStateReward(Transform):
+    """Gives termination the value of an absorbing state, so it is neither paid nor hidden.
+
+    Hopper, Walker2d, Ant and Humanoid end an episode when the robot falls. With a
+    learned reward of arbitrary sign, masking the bootstrap at termination (SAC's
+    default) values the fall at 0 forever: an agent whose rewards are mostly negative --
+    as ``log q`` is away from the expert -- is *paid* to fall early. Treating the fall as
+    a time-limit truncation instead would *hide* it.
+
+    This transform implements the absorbing-state view of DAC and ValueDICE
+    (Kostrikov et al. 2019, 2020) in closed form. After termination the agent sits in
+    an absorbing state forever, earning ``absorbing_reward`` each step, so a terminated
+    transition's target becomes
+
+    ``r_t + gamma * absorbing_reward / (1 - gamma)``
+
+    with the ``terminated`` flag left set (no bootstrap from the terminal observation:
+    the absorbing tail is already in the reward). With ``floor=True`` every other reward
+    is clipped from below at ``absorbing_reward``, which guarantees that no way of
+    staying alive is worth less than falling: termination is never rewarded. The
+    natural choice of ``absorbing_reward`` is the lowest reward the imitation reward can
+    give, e.g. the ``clip_min`` of :class:`~torchrl_ndi.transforms.DensityReward`: the
+    expert never visits the absorbing state, so its density there is as low as it gets.
+
+    SAC's entropy bonus is not paid in the absorbing state (as in DAC, where the
+    absorbing state's action is irrelevant).
+
+    Place it after the reward terms (last in a :class:`~torchrl.envs.Compose`).
+
+    Args:
+        absorbing_reward: reward per step in the absorbing state.
+
+    Keyword Args:
+        gamma: the discount used by the loss. Default ``0.99``.
+        reward_key: the reward entry inside ``"next"``. Default ``"reward"``.
+        terminated_key: the termination flag inside ``"next"``. Default ``"terminated"``.
+        floor: clip every reward from below at ``absorbing_reward``. Default ``True``.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl_ndi.transforms import AbsorbingStateReward
+        >>> t = AbsorbingStateReward(-10.0, gamma=0.9)
+        >>> nxt = TensorDict(reward=torch.tensor([[1.0], [1.0]]),
+        ...                  terminated=torch.tensor([[False], [True]]), batch_size=[2])
+        >>> t(TensorDict(next=nxt, batch_size=[2]))["next", "reward"].squeeze(-1)
+        tensor([  1., -89.])
+    """
+
+    def __init__(
+        self,
+        absorbing_reward: float,
+        *,
+        gamma: float = 0.99,
+        reward_key: NestedKey = "reward",
+        terminated_key: NestedKey = "terminated",
+        floor: bool = True,
+    ) -> None:
+        if not 0 <= gamma < 1:
+            raise ValueError(f"gamma must be in [0, 1) for the absorbing value to be finite, got {gamma}.")
+        if not torch.isfinite(torch.tensor(float(absorbing_reward))):
+            raise ValueError(f"absorbing_reward must be finite, got {absorbing_reward}.")
+        super().__init__(in_keys=[reward_key, terminated_key], out_keys=[reward_key])
+        self.absorbing_reward = float(absorbing_reward)
+        self.gamma = float(gamma)
+        self.reward_key = reward_key
+        self.terminated_key = terminated_key
+        self.floor = bool(floor)
+
+    @property
+    def absorbing_value(self) -> float:
+        """Value of the absorbing state: ``absorbing_reward / (1 - gamma)``."""
+        return self.absorbing_reward / (1.0 - self.gamma)
+
+    def _apply(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        reward = next_tensordict.get(self.reward_key, None)
+        terminated = next_tensordict.get(self.terminated_key, None)
+        if reward is None or terminated is None:
+            missing = self.reward_key if reward is None else self.terminated_key
+            raise KeyError(
+                f"AbsorbingStateReward needs ('next', {missing!r}), which the tensordict lacks "
+                f"(it has {sorted(map(str, next_tensordict.keys(True, True)))})."
+            )
+        if self.floor:
+            reward = reward.clamp_min(self.absorbing_reward)
+        tail = self.gamma * self.absorbing_value
+        reward = torch.where(terminated.reshape(reward.shape), reward + tail, reward)
+        next_tensordict.set(self.reward_key, reward)
+        return next_tensordict
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        self._apply(tensordict.get("next"))
+        return tensordict
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        if next_tensordict.get(self.reward_key, None) is None:  # reset: no reward yet
+            return next_tensordict
+        return self._apply(next_tensordict)
+
+    def extra_repr(self) -> str:
+        return f"absorbing_reward={self.absorbing_reward}, gamma={self.gamma}, floor={self.floor}"

@@ -1,0 +1,163 @@
+"""Critics ``f(s_t, s_{t+1})`` of the NWJ mutual-information bound used by NDI's MI reward."""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+__all__ = ["MICritic", "GaussianKernelCritic", "LearnedCritic"]
+
+
+class MICritic(nn.Module):
+    """Base class of a critic on consecutive states, with state standardisation.
+
+    Any ``f`` gives a valid lower bound ``I_NWJ^f`` of ``I(s_{t+1}; s_t)`` (Kim et al.,
+    NeurIPS 2021, Eq. 14); the tightest is ``f* = log p(s, s') / (p(s) p(s')) + 1``.
+
+    Subclasses implement :meth:`pairwise_standardized`.
+
+    Args:
+        state_dim: size of the (flat) state.
+    """
+
+    def __init__(self, state_dim: int) -> None:
+        super().__init__()
+        if state_dim < 1:
+            raise ValueError(f"state_dim must be >= 1, got {state_dim}.")
+        self.state_dim = int(state_dim)
+        self.register_buffer("loc", torch.zeros(state_dim))
+        self.register_buffer("scale", torch.ones(state_dim))
+
+    @torch.no_grad()
+    def fit_standardization(self, states: torch.Tensor, *, min_scale: float = 1e-3) -> None:
+        """Sets the standardisation to the mean and std of ``states`` (e.g. the expert's)."""
+        self._check(states)
+        if states.reshape(-1, self.state_dim).shape[0] < 2:
+            raise ValueError("Standardisation needs at least 2 states.")
+        flat = states.reshape(-1, self.state_dim)
+        self.loc.copy_(flat.mean(0))
+        self.scale.copy_(flat.std(0).clamp_min(min_scale))
+
+    def _check(self, states: torch.Tensor) -> None:
+        if states.shape[-1:] != (self.state_dim,):
+            raise ValueError(
+                f"{type(self).__name__} was built for states of size {self.state_dim}, got shape "
+                f"{tuple(states.shape)}."
+            )
+
+    def standardize(self, states: torch.Tensor) -> torch.Tensor:
+        self._check(states)
+        return (states - self.loc) / self.scale
+
+    def pairwise_standardized(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        """``F[..., j, i] = f(x_j, y_i)`` for standardised ``x: [..., B, D]``, ``y: [..., C, D]``."""
+        raise NotImplementedError
+
+    def pairwise(self, states: torch.Tensor, next_states: torch.Tensor) -> torch.Tensor:
+        """``F[j, i] = f(states_j, next_states_i)`` for raw states ``[B, D]``, ``[C, D]`` -> ``[B, C]``."""
+        return self.pairwise_standardized(self.standardize(states), self.standardize(next_states))
+
+    def forward(self, states: torch.Tensor, next_states: torch.Tensor) -> torch.Tensor:
+        """``f(s_i, s'_i)`` for aligned raw pairs ``[..., D]`` -> ``[...]``."""
+        x, y = self.standardize(states), self.standardize(next_states)
+        return self.pairwise_standardized(x.unsqueeze(-2), y.unsqueeze(-2)).squeeze(-1).squeeze(-1)
+
+
+class GaussianKernelCritic(MICritic):
+    """Fixed critic ``f(x, y) = offset - ||y - x||^2 / (2 bandwidth^2 D)`` on standardised states.
+
+    The paper's fixed critic (its Eq. 12) is not given in the appendix; this is our
+    choice, stated here. ``exp f`` is a Gaussian kernel of the standardised state
+    difference, so in the MI reward
+
+    * ``gamma f(s_t, s_{t+1})`` pays for predictable (small, smooth) transitions and
+    * ``-(gamma / e) E[exp f(s~_t, s_{t+1}) + exp f(s_t, s~_{t+1})]`` is a kernel density
+      estimate of how often the policy already visits the neighbourhood of ``s_{t+1}``
+      (and of ``s_t``): it charges for crowding and so spreads the occupancy, which is
+      what the entropy term of the SAELBO asks for.
+
+    Dividing the squared distance by the state size ``D`` makes ``bandwidth`` a
+    per-dimension width in standard deviations, so one default serves 11-D Hopper and
+    376-D Humanoid. ``offset = 1`` matches the ``+1`` of the optimal NWJ critic, so
+    ``exp(f) / e <= 1`` and the marginal term lies in ``[-2 gamma, 0]``.
+
+    Args:
+        state_dim: size of the state.
+
+    Keyword Args:
+        bandwidth: kernel width in (per-dimension) standard deviations. Default ``1.0``.
+        offset: the constant ``c`` added to the critic. Default ``1.0``.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_ndi.transforms import GaussianKernelCritic
+        >>> f = GaussianKernelCritic(2)
+        >>> f(torch.zeros(1, 2), torch.zeros(1, 2))
+        tensor([1.])
+    """
+
+    def __init__(self, state_dim: int, *, bandwidth: float = 1.0, offset: float = 1.0) -> None:
+        super().__init__(state_dim)
+        if bandwidth <= 0:
+            raise ValueError(f"bandwidth must be > 0, got {bandwidth}.")
+        self.bandwidth = float(bandwidth)
+        self.offset = float(offset)
+
+    def pairwise_standardized(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        sq = torch.cdist(x, y).pow(2)
+        return self.offset - sq / (2 * self.bandwidth**2 * self.state_dim)
+
+
+class LearnedCritic(MICritic):
+    """A learned separable critic ``f(s, s') = <g(s), h(s')> / sqrt(k)``, trained to maximise NWJ.
+
+    Separable critics (Poole et al., "On Variational Bounds of Mutual Information",
+    ICML 2019) score all ``B x B`` pairs of a replay batch with one matrix product, so
+    the MI reward costs almost nothing on top of the SAC update. Train it with
+    :class:`~torchrl_ndi.objectives.NWJCriticLoss` on the policy's own replay data; a
+    well-trained critic tightens the SAELBO (Kim et al., NeurIPS 2021, Eq. 14, tight at
+    ``f* = log p(s, s')/(p(s)p(s')) + 1``).
+
+    Args:
+        state_dim: size of the state.
+
+    Keyword Args:
+        hidden_sizes: widths of the hidden layers of ``g`` and ``h``. Default ``(256, 256)``.
+        embedding_dim: ``k``, the size of the embeddings. Default ``32``.
+        max_value: ``f`` is soft-bounded to ``(-inf, max_value]`` by ``max_value - softplus``
+            so that ``exp f`` cannot overflow. Default ``10.0``.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_ndi.transforms import LearnedCritic
+        >>> f = LearnedCritic(3, hidden_sizes=(16,))
+        >>> f.pairwise(torch.randn(4, 3), torch.randn(5, 3)).shape
+        torch.Size([4, 5])
+    """
+
+    def __init__(
+        self,
+        state_dim: int,
+        *,
+        hidden_sizes: tuple[int, ...] = (256, 256),
+        embedding_dim: int = 32,
+        max_value: float = 10.0,
+    ) -> None:
+        super().__init__(state_dim)
+        self.g = _mlp(state_dim, hidden_sizes, embedding_dim)
+        self.h = _mlp(state_dim, hidden_sizes, embedding_dim)
+        self.embedding_dim = int(embedding_dim)
+        self.max_value = float(max_value)
+
+    def pairwise_standardized(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        raw = self.g(x) @ self.h(y).transpose(-1, -2) / self.embedding_dim**0.5
+        return self.max_value - nn.functional.softplus(self.max_value - raw)
+
+
+def _mlp(in_dim: int, hidden_sizes: tuple[int, ...], out_dim: int) -> nn.Sequential:
+    layers: list[nn.Module] = []
+    prev = in_dim
+    for h in hidden_sizes:
+        layers += [nn.Linear(prev, h), nn.ReLU()]
+        prev = h
+    layers.append(nn.Linear(prev, out_dim))
+    return nn.Sequential(*layers)

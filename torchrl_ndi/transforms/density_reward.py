@@ -1,0 +1,128 @@
+"""The NDI density reward ``log q(s, a)`` as a TorchRL transform."""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
+from torchrl.envs.transforms import Transform
+
+from torchrl_ndi.density.base import DensityModel
+from torchrl_ndi.transforms.reward_writing import RewardMode, add_reward_spec, next_key, write_reward
+
+__all__ = ["DensityReward"]
+
+
+class DensityReward(Transform):
+    """Writes ``scale * clip(log q(s_t, a_t))`` as the reward of each transition.
+
+    The imitation reward of Neural Density Imitation (Kim et al., "Imitation with
+    Neural Density Models", NeurIPS 2021, Eq. 3): phase 2 maximises
+    ``E[log q(s, a)]`` plus the occupancy-entropy terms. The density model is frozen
+    here (its parameters are not touched and the reward is computed under
+    ``torch.no_grad``).
+
+    It works the three TorchRL ways:
+
+    * on a replay buffer (``ReplayBuffer(transform=...)``): rewards are computed at
+      sample time from the stored, raw ``(observation, action)``, so they never go stale
+      and the stored data stays the env's;
+    * on a :class:`~torchrl.envs.TransformedEnv`: ``_step`` reads the action of step ``t``
+      and writes ``("next", out_key)``; the reward spec is updated;
+    * inside :class:`~torchrl.envs.Compose`, e.g. followed by
+      :class:`~torchrl_ndi.transforms.MIReward` in mode ``"add"``.
+
+    Args:
+        density: a fitted :class:`~torchrl_ndi.density.DensityModel`.
+
+    Keyword Args:
+        observation_key: where ``s_t`` is read. Default ``"observation"``.
+        action_key: where ``a_t`` is read. Default ``"action"``.
+        out_key: the reward entry, inside ``"next"``, written by this transform. Default
+            ``"reward"`` (which SACLoss reads).
+        mode: :class:`~torchrl_ndi.transforms.RewardMode` -- ``"replace"`` (default, pure
+            imitation) or ``"add"`` (add to the env reward already at ``out_key``).
+        scale: multiplies the (clipped) log-density. Default ``1.0``.
+        clip_min: lower clip of ``log q`` before scaling; ``None`` for none. Clipping keeps
+            far-off-support states from producing rewards of -1e3 and lower, which destabilise
+            the critic; see :class:`~torchrl_ndi.transforms.AbsorbingStateReward` for why the
+            floor matters with early termination.
+        clip_max: upper clip of ``log q``; ``None`` for none.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl_ndi.density import MADE
+        >>> from torchrl_ndi.transforms import DensityReward
+        >>> t = DensityReward(MADE(3, 1, hidden_sizes=(8, 8)), clip_min=-50.0)
+        >>> batch = TensorDict(observation=torch.randn(4, 3), action=torch.randn(4, 1),
+        ...                    next=TensorDict(reward=torch.zeros(4, 1), batch_size=[4]), batch_size=[4])
+        >>> t(batch)["next", "reward"].shape
+        torch.Size([4, 1])
+    """
+
+    def __init__(
+        self,
+        density: DensityModel,
+        *,
+        observation_key: NestedKey = "observation",
+        action_key: NestedKey = "action",
+        out_key: NestedKey = "reward",
+        mode: RewardMode | str = RewardMode.REPLACE,
+        scale: float = 1.0,
+        clip_min: float | None = None,
+        clip_max: float | None = None,
+    ) -> None:
+        if not isinstance(density, DensityModel):
+            raise TypeError(f"density must be a DensityModel, got {type(density).__name__}.")
+        if clip_min is not None and clip_max is not None and clip_min >= clip_max:
+            raise ValueError(f"clip_min ({clip_min}) must be below clip_max ({clip_max}).")
+        super().__init__(in_keys=[observation_key, action_key], out_keys=[next_key(out_key)])
+        self.density = density.requires_grad_(False)
+        self.density.eval()
+        self.reward_key = out_key
+        self.mode = RewardMode(mode)
+        self.scale = float(scale)
+        self.clip_min = clip_min
+        self.clip_max = clip_max
+
+    def reward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        """The reward term for raw pairs, shape ``[..., 1]``."""
+        with torch.no_grad():
+            log_q = self.density.log_prob(observation, action)
+        if self.clip_min is not None or self.clip_max is not None:
+            log_q = log_q.clamp(self.clip_min, self.clip_max)
+        return (self.scale * log_q).unsqueeze(-1)
+
+    def _read(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
+        values = []
+        for key in self.in_keys:
+            value = tensordict.get(key, None)
+            if value is None:
+                raise KeyError(
+                    f"DensityReward reads {key!r}, which the tensordict lacks "
+                    f"(it has {sorted(map(str, tensordict.keys(True, True)))}); set observation_key / action_key."
+                )
+            values.append(value)
+        return values[0], values[1]
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        observation, action = self._read(tensordict)
+        next_td = tensordict.get("next", None)
+        if next_td is None:
+            raise KeyError("DensityReward on a batch of transitions needs a 'next' sub-tensordict to write to.")
+        write_reward(next_td, self.reward_key, self.reward(observation, action), self.mode, "DensityReward")
+        return tensordict
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        observation, action = self._read(tensordict)
+        write_reward(next_tensordict, self.reward_key, self.reward(observation, action), self.mode, "DensityReward")
+        return next_tensordict
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        return next_tensordict
+
+    def transform_reward_spec(self, reward_spec):
+        return add_reward_spec(reward_spec, self.reward_key)
+
+    def extra_repr(self) -> str:
+        return f"mode={self.mode.value}, scale={self.scale}, clip=({self.clip_min}, {self.clip_max})"
