@@ -33,7 +33,7 @@ from torchrl_ndi.data import expert_demonstrations
 from torchrl_ndi.density import MADE, EnergyModel, load_density, save_density
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.objectives import DensityNLLLoss, NWJCriticLoss, SlicedScoreMatchingLoss
-from torchrl_ndi.training import Checkpointer, evaluate_policy, fit_density
+from torchrl_ndi.training import Checkpointer, ReplayBufferState, evaluate_policy, fit_density
 from torchrl_ndi.transforms import GaussianKernelCritic, LearnedCritic, density_reward_floor, ndi_reward
 
 log = logging.getLogger("ndi_sac")
@@ -111,7 +111,7 @@ def main(cfg: DictConfig) -> float:
 
     # ---- Resume --------------------------------------------------------------------------------
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
-    stateful = {"loss": loss, "replay_buffer": replay_buffer, "critic": critic, **optimizers}
+    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "critic": critic, **optimizers}
     frames, best_imitation = 0, -float("inf")
     if cfg.checkpoint.resume and checkpointer.exists():
         counters = checkpointer.restore(stateful)
@@ -130,6 +130,7 @@ def main(cfg: DictConfig) -> float:
         collector = Collector(
             train_env, actor, frames_per_batch=cfg.sac.frames_per_batch, total_frames=remaining,
             init_random_frames=max(0, cfg.sac.init_random_frames - frames), device=device,
+            auto_register_policy_transforms=False,
         )
     else:
         collector = []

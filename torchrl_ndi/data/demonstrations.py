@@ -58,7 +58,7 @@ def validate_transitions(
             f"{name} must have exactly one batch dimension (transitions), got batch_size "
             f"{tuple(data.batch_size)}; flatten it with data.reshape(-1)."
         )
-    if data.numel() == 0:
+    if data.shape[0] == 0:
         raise ValueError(f"{name} is empty: it holds no transition. Pass at least one demonstration.")
     keys = [(observation_key, observation_dim), (action_key, action_dim)]
     if require_next:

@@ -1,6 +1,6 @@
 """Training-loop pieces shared by the examples: density fitting, evaluation, checkpoints."""
-from torchrl_ndi.training.checkpoint import Checkpointer
+from torchrl_ndi.training.checkpoint import Checkpointer, ReplayBufferState
 from torchrl_ndi.training.density_fitting import DensityFitResult, fit_density
 from torchrl_ndi.training.evaluation import EvaluationResult, evaluate_policy
 
-__all__ = ["Checkpointer", "DensityFitResult", "EvaluationResult", "evaluate_policy", "fit_density"]
+__all__ = ["Checkpointer", "ReplayBufferState", "DensityFitResult", "EvaluationResult", "evaluate_policy", "fit_density"]

@@ -10,7 +10,7 @@ import torch
 
 from torchrl_ndi.atomic_io import atomic_torch_save
 
-__all__ = ["Checkpointer"]
+__all__ = ["Checkpointer", "ReplayBufferState"]
 
 logger = logging.getLogger(__name__)
 
@@ -19,6 +19,37 @@ class _Stateful(Protocol):
     def state_dict(self) -> dict: ...
 
     def load_state_dict(self, state_dict: dict) -> Any: ...
+
+
+class ReplayBufferState:
+    """Checkpoints the *filled* part of a replay buffer (not its whole pre-allocated capacity).
+
+    ``ReplayBuffer.state_dict()`` of a :class:`~torchrl.data.LazyTensorStorage` holds the
+    full capacity (a 1M-transition buffer is saved whole after 1k steps); this adapter
+    saves the stored rows and the writer's cursor only, so checkpoints grow with the data.
+
+    Args:
+        replay_buffer: a replay buffer with a tensor storage and a round-robin writer.
+    """
+
+    def __init__(self, replay_buffer) -> None:
+        self.replay_buffer = replay_buffer
+
+    def state_dict(self) -> dict:
+        rb = self.replay_buffer
+        n = len(rb)
+        rows = rb.storage[:n].to_dict() if n else {}
+        return {"rows": rows, "size": n, "writer": rb._writer.state_dict()}
+
+    def load_state_dict(self, state_dict: dict) -> None:
+        from tensordict import TensorDict
+
+        rb = self.replay_buffer
+        rb.empty()
+        n = int(state_dict["size"])
+        if n:
+            rb.extend(TensorDict(state_dict["rows"], batch_size=[n]))
+        rb._writer.load_state_dict(state_dict["writer"])
 
 
 class Checkpointer:

@@ -83,7 +83,7 @@ class AbsorbingStateReward(Transform):
         """Value of the absorbing state: ``absorbing_reward / (1 - gamma)``."""
         return self.absorbing_reward / (1.0 - self.gamma)
 
-    def _apply(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+    def _add_absorbing_tail(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         reward = next_tensordict.get(self.reward_key, None)
         terminated = next_tensordict.get(self.terminated_key, None)
         if reward is None or terminated is None:
@@ -100,13 +100,13 @@ class AbsorbingStateReward(Transform):
         return next_tensordict
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        self._apply(tensordict.get("next"))
+        self._add_absorbing_tail(tensordict.get("next"))
         return tensordict
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         if next_tensordict.get(self.reward_key, None) is None:  # reset: no reward yet
             return next_tensordict
-        return self._apply(next_tensordict)
+        return self._add_absorbing_tail(next_tensordict)
 
     def extra_repr(self) -> str:
         return f"absorbing_reward={self.absorbing_reward}, gamma={self.gamma}, floor={self.floor}"

@@ -76,7 +76,7 @@ class DensityReward(Transform):
             raise TypeError(f"density must be a DensityModel, got {type(density).__name__}.")
         if clip_min is not None and clip_max is not None and clip_min >= clip_max:
             raise ValueError(f"clip_min ({clip_min}) must be below clip_max ({clip_max}).")
-        super().__init__(in_keys=[observation_key, action_key], out_keys=[next_key(out_key)])
+        super().__init__(in_keys=[observation_key, action_key], out_keys=[out_key])
         self.density = density.requires_grad_(False)
         self.density.eval()
         self.reward_key = out_key

@@ -121,7 +121,7 @@ class MIReward(Transform):
             raise ValueError(f"gamma must be in [0, 1], got {gamma}.")
         if memory_size < 1:
             raise ValueError(f"memory_size must be >= 1, got {memory_size}.")
-        super().__init__(in_keys=[observation_key, next_key(observation_key)], out_keys=[next_key(out_key)])
+        super().__init__(in_keys=[observation_key, next_key(observation_key)], out_keys=[out_key])
         self.critic = critic
         self.lambda_f = float(lambda_f)
         self.gamma = float(gamma)

@@ -1,0 +1,80 @@
+import pytest
+import torch
+
+from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
+from torchrl_ndi.envs import POINT_REACH_ID, make_env
+from torchrl_ndi.transforms import AbsorbingStateReward
+
+from conftest import make_batch
+
+
+def test_terminated_transitions_get_the_absorbing_tail_and_stay_terminated():
+    gamma, r_abs = 0.9, -5.0
+    term = torch.tensor([False, True, False, True])
+    batch = make_batch(4, terminated=term)
+    batch["next", "truncated"][2] = True  # a time limit: must be left alone
+    batch["next", "reward"] = torch.tensor([[1.0], [1.0], [1.0], [-100.0]])
+    out = AbsorbingStateReward(r_abs, gamma=gamma)(batch)
+    tail = gamma * r_abs / (1 - gamma)
+    expected = torch.tensor([[1.0], [1.0 + tail], [1.0], [r_abs + tail]])  # -100 floored at r_abs
+    torch.testing.assert_close(out["next", "reward"], expected)
+    # not hidden: the flags are untouched, so SAC does not bootstrap through the fall
+    assert torch.equal(out["next", "terminated"].squeeze(-1), term)
+    assert out["next", "truncated"][2]
+
+
+def test_falling_is_never_worth_more_than_staying_alive():
+    gamma, r_abs = 0.99, -20.0
+    t = AbsorbingStateReward(r_abs, gamma=gamma)
+    g = torch.Generator().manual_seed(0)
+    for _ in range(200):
+        horizon = 300
+        k = int(torch.randint(1, 50, (1,), generator=g))
+        raw = torch.randn(horizon, generator=g) * 30 - 25  # mostly negative, some far below r_abs
+        # trajectory A falls at step k; trajectory B shares the prefix and then lives on,
+        # earning whatever (possibly terrible) rewards it gets
+        fall = make_batch(k, obs_dim=1, act_dim=1, terminated=torch.arange(k) == k - 1)
+        fall["next", "reward"] = raw[:k].unsqueeze(-1)
+        live = make_batch(horizon, obs_dim=1, act_dim=1)
+        live["next", "reward"] = raw.unsqueeze(-1)
+        r_fall = t(fall)["next", "reward"].squeeze(-1)
+        r_live = t(live)["next", "reward"].squeeze(-1)
+        disc = gamma ** torch.arange(horizon, dtype=torch.float32)
+        # living forever: the truncated tail beyond `horizon` is worth at least r_abs per step
+        live_value = (disc * r_live).sum() + gamma**horizon * r_abs / (1 - gamma)
+        fall_value = (disc[:k] * r_fall).sum()
+        assert fall_value <= live_value + 1e-3
+
+
+def test_sac_loss_consumes_the_absorbing_reward_without_bootstrap():
+    env = make_env(POINT_REACH_ID)
+    obs_spec, act_spec = env.observation_spec["observation"], env.action_spec
+    actor = make_sac_actor(obs_spec, act_spec, hidden_sizes=(16,))
+    qvalue = make_sac_qvalue(obs_spec, act_spec, hidden_sizes=(16,))
+    loss, _ = make_sac_loss(actor, qvalue, gamma=0.9, action_spec=act_spec)
+    batch = make_batch(8, obs_dim=2, act_dim=2, terminated=torch.ones(8, dtype=torch.bool))
+    batch["next", "reward"] = torch.randn(8, 1)
+    transformed = AbsorbingStateReward(-3.0, gamma=0.9, floor=False)(batch.clone())
+    manual = batch.clone()
+    manual["next", "reward"] = batch["next", "reward"] + 0.9 * -3.0 / 0.1
+    torch.manual_seed(1)
+    a = loss(transformed)["loss_qvalue"]
+    torch.manual_seed(1)
+    b = loss(manual)["loss_qvalue"]
+    torch.testing.assert_close(a, b)
+    # with every transition terminated, the next-state value plays no part: changing the
+    # next observations must not change the critic loss
+    moved = transformed.clone()
+    moved["next", "observation"] = moved["next", "observation"] + 100.0
+    torch.manual_seed(1)
+    c = loss(moved)["loss_qvalue"]
+    torch.testing.assert_close(a, c)
+
+
+def test_absorbing_bad_input():
+    with pytest.raises(ValueError, match="gamma"):
+        AbsorbingStateReward(-1.0, gamma=1.0)
+    with pytest.raises(ValueError, match="finite"):
+        AbsorbingStateReward(float("-inf"))
+    with pytest.raises(KeyError, match="terminated"):
+        AbsorbingStateReward(-1.0)(make_batch(3).exclude(("next", "terminated")))

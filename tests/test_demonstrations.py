@@ -1,0 +1,79 @@
+import pytest
+import torch
+from tensordict import TensorDict
+
+from torchrl_ndi.data import (
+    expert_demonstrations,
+    load_demonstrations,
+    save_demonstrations,
+    select_trajectories,
+    validate_transitions,
+)
+from torchrl_ndi.density import MADE
+from torchrl_ndi.envs import POINT_REACH_ID
+from torchrl_ndi.objectives import DensityNLLLoss
+from torchrl_ndi.training import fit_density
+
+
+@pytest.fixture(scope="module")
+def pool():
+    return expert_demonstrations(POINT_REACH_ID, num_trajectories=25, seed=0)
+
+
+def test_pool_shapes_and_dtypes(pool):
+    assert pool["observation"].shape[-1] == 2 and pool["action"].shape[-1] == 2
+    assert pool["observation"].dtype == torch.float32
+    assert pool["next", "terminated"].dtype == torch.bool
+    assert torch.unique(pool["trajectory"]).numel() == 25
+    assert pool.shape[0] == 25 * 50  # PointReach's expert never falls: full 50-step episodes
+
+
+def test_subsampling_by_seed_is_repeatable(pool):
+    a = select_trajectories(pool, 4, seed=7)
+    b = select_trajectories(pool, 4, seed=7)
+    c = select_trajectories(pool, 4, seed=8)
+    assert torch.equal(a["observation"], b["observation"])
+    assert not torch.equal(torch.unique(a["trajectory"]), torch.unique(c["trajectory"]))
+    assert torch.unique(a["trajectory"]).numel() == 4
+    with pytest.raises(ValueError, match="between 1 and 25"):
+        select_trajectories(pool, 26, seed=0)
+
+
+def test_save_load_round_trip_and_corruption(tmp_path, pool):
+    path = save_demonstrations(pool, tmp_path / "demos.pt", metadata={"env_id": POINT_REACH_ID})
+    data, meta = load_demonstrations(path)
+    assert meta["env_id"] == POINT_REACH_ID
+    for key in pool.keys(True, True):
+        assert torch.equal(data.get(key), pool.get(key)), key
+    assert not list(tmp_path.glob("*.tmp"))  # atomic: no temporary left behind
+    raw = path.read_bytes()
+    (tmp_path / "cut.pt").write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(ValueError, match="cut.pt"):
+        load_demonstrations(tmp_path / "cut.pt")
+    with pytest.raises(FileNotFoundError):
+        load_demonstrations(tmp_path / "missing.pt")
+    with pytest.raises(ValueError, match="not of 'Hopper-v5'"):
+        expert_demonstrations("Hopper-v5", num_trajectories=1, seed=0, path=path)
+
+
+def test_bad_demonstrations_get_clear_errors(pool):
+    made = MADE(2, 2, hidden_sizes=(8,))
+    loss = DensityNLLLoss(made)
+    nan = pool.clone()
+    nan["observation"][3, 0] = float("nan")
+    with pytest.raises(ValueError, match="NaN or infinite.*\\[3\\]"):
+        fit_density(loss, nan, epochs=1, progress=False)
+    with pytest.raises(ValueError, match="empty"):
+        fit_density(loss, pool[:0], epochs=1, progress=False)
+    with pytest.raises(KeyError, match="lacks the key .{1,3}action"):
+        fit_density(loss, pool.exclude("action"), epochs=1, progress=False)
+    with pytest.raises(ValueError, match="size 3 but 2 was expected"):
+        wrong = TensorDict(observation=torch.randn(10, 3), action=torch.randn(10, 2), batch_size=[10])
+        fit_density(loss, wrong, epochs=1, progress=False)
+    with pytest.raises(TypeError, match="floating point"):
+        validate_transitions(TensorDict(observation=torch.ones(4, 2, dtype=torch.long),
+                                        action=torch.randn(4, 2), batch_size=[4]))
+    with pytest.raises(ValueError, match="one batch dimension"):
+        validate_transitions(pool.reshape(25, 50))
+    with pytest.raises(ValueError, match="no built-in demonstrations"):
+        expert_demonstrations("Hopper-v5", num_trajectories=1, seed=0)

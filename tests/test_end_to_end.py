@@ -1,0 +1,66 @@
+"""End to end: examples/ndi_sac.py learns PointReach from one demonstration, and resumes."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from scipy import stats
+
+from torchrl_ndi.envs import POINT_REACH_ID, make_env
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = [
+    "density.epochs=100", "density.lr=1e-3", "density.hidden_sizes=[64,64]",
+    "sac.hidden_sizes=[64,64]", "sac.batch_size=128", "sac.init_random_frames=500",
+    "progress=false", "logger.backend=csv",
+]
+
+
+def _run(tmp: Path, *overrides: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, str(ROOT / "examples" / "ndi_sac.py"), f"logger.log_dir={tmp}", *SMALL, *overrides]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
+
+
+def _run_dir(tmp: Path, seed: int, exp: str) -> Path:
+    return tmp / exp / POINT_REACH_ID / f"made_seed{seed}"
+
+
+@pytest.mark.slow
+def test_ndi_beats_random_policy_with_margin(tmp_path):
+    seeds = [0, 1, 2]
+    ndi = []
+    for seed in seeds:
+        _run(tmp_path, f"seed={seed}", "sac.total_frames=2000", "eval.interval=1000", "eval.episodes=5",
+             "logger.exp_name=learn")
+        final = torch.load(_run_dir(tmp_path, seed, "learn") / "final_policy.pt", weights_only=True)
+        ndi.append(final["eval_return"])
+    env = make_env(POINT_REACH_ID, seed=123)
+    random_returns = [env.rollout(50).get(("next", "reward")).sum().item() for _ in range(20)]
+    ndi_t, rand_t = torch.tensor(ndi), torch.tensor(random_returns)
+    # every seed beats the best of 20 random episodes, the seed mean is 3 random-episode stds
+    # above the random mean, and the difference is significant (Welch's t-test)
+    assert ndi_t.min() > rand_t.max(), (ndi, random_returns)
+    assert ndi_t.mean() > rand_t.mean() + 3 * rand_t.std(), (ndi, random_returns)
+    assert stats.ttest_ind(ndi, random_returns, equal_var=False, alternative="greater").pvalue < 1e-3
+
+
+def test_example_checkpoints_and_resumes(tmp_path):
+    args = ["seed=5", "eval.interval=300", "checkpoint.interval=300", "logger.exp_name=resume",
+            "density.epochs=5", "sac.init_random_frames=200", "sac.frames_per_batch=50"]
+    _run(tmp_path, *args, "sac.total_frames=600")
+    run_dir = _run_dir(tmp_path, 5, "resume")
+    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+    assert ckpt["counters"]["frames"] == 600
+    assert ckpt["objects"]["replay_buffer"]["size"] == 600
+    proc = _run(tmp_path, *args, "sac.total_frames=900")
+    assert "resumed from" in proc.stderr + proc.stdout
+    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+    assert ckpt["counters"]["frames"] == 900
+    assert ckpt["objects"]["replay_buffer"]["size"] == 900
+    assert (run_dir / "best_policy.pt").exists() and (run_dir / "density.pt").exists()
+    assert (run_dir / "logs" / "scalars" / "eval" / "return.csv").exists() or any(run_dir.rglob("*.csv"))

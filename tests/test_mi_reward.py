@@ -1,0 +1,125 @@
+import math
+
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs.utils import check_env_specs
+
+from torchrl_ndi.envs import POINT_REACH_ID, make_env
+from torchrl_ndi.objectives import NWJCriticLoss
+from torchrl_ndi.transforms import GaussianKernelCritic, LearnedCritic, MIReward, mi_reward_terms
+
+from conftest import make_batch
+
+
+def _one_d_batch(s, s_next):
+    s = torch.tensor(s).unsqueeze(-1)
+    s_next = torch.tensor(s_next).unsqueeze(-1)
+    n = s.shape[0]
+    return TensorDict(
+        observation=s, next=TensorDict(observation=s_next, reward=torch.zeros(n, 1), batch_size=[n]), batch_size=[n]
+    )
+
+
+def test_mi_reward_matches_hand_computation():
+    s, s_next, gamma, lam = [0.0, 1.0, 3.0], [0.5, 1.0, 2.0], 0.9, 0.3
+
+    def f(x, y):  # GaussianKernelCritic(1, bandwidth=1, offset=1) on unstandardised states
+        return 1.0 - (y - x) ** 2 / 2.0
+
+    expected = []
+    for i in range(3):
+        others = [j for j in range(3) if j != i]
+        over_states = sum(math.exp(f(s[j], s_next[i])) for j in others) / 2
+        over_next = sum(math.exp(f(s[i], s_next[j])) for j in others) / 2
+        expected.append(lam * (gamma * f(s[i], s_next[i]) - gamma / math.e * (over_states + over_next)))
+
+    out = MIReward(GaussianKernelCritic(1), lambda_f=lam, gamma=gamma)(_one_d_batch(s, s_next))
+    torch.testing.assert_close(out["next", "reward"].squeeze(-1), torch.tensor(expected), rtol=1e-5, atol=1e-6)
+
+
+def test_lambda_zero_gives_exactly_zero():
+    batch = make_batch(32)
+    batch["next", "reward"] = torch.randn(32, 1)
+    before = batch["next", "reward"].clone()
+    out = MIReward(GaussianKernelCritic(3), lambda_f=0.0)(batch)
+    assert torch.equal(out["next", "reward"], before)
+    replaced = MIReward(GaussianKernelCritic(3), lambda_f=0.0, mode="replace")(make_batch(8))
+    assert torch.equal(replaced["next", "reward"], torch.zeros(8, 1))
+
+
+def test_fixed_critic_standardises_states():
+    critic = GaussianKernelCritic(2, bandwidth=0.5)
+    states = torch.randn(100, 2) * torch.tensor([10.0, 0.1]) + 3.0
+    critic.fit_standardization(states)
+    a, b = states[:4], states[4:8]
+    z_a, z_b = (a - critic.loc) / critic.scale, (b - critic.loc) / critic.scale
+    expected = 1.0 - ((z_b - z_a) ** 2).sum(-1) / (2 * 0.25 * 2)
+    torch.testing.assert_close(critic(a, b), expected)
+
+
+def test_mi_reward_pays_for_spreading_out():
+    # same transitions (identical step s -> s + 0.1), but one batch crowded in one spot and
+    # one spread out: the marginal term must charge the crowded one
+    critic = GaussianKernelCritic(2)
+    crowded = torch.randn(64, 2) * 0.05
+    spread = torch.randn(64, 2) * 3.0
+    r_crowded = mi_reward_terms(critic, crowded, crowded + 0.1, gamma=0.99)
+    r_spread = mi_reward_terms(critic, spread, spread + 0.1, gamma=0.99)
+    assert r_spread.mean() > r_crowded.mean() + 0.5
+
+
+def test_mi_reward_on_replay_buffer_and_env():
+    rb = TensorDictReplayBuffer(
+        storage=LazyTensorStorage(64), batch_size=16, transform=MIReward(GaussianKernelCritic(3), lambda_f=1.0)
+    )
+    rb.extend(make_batch(64))
+    sample = rb.sample()
+    again = mi_reward_terms(GaussianKernelCritic(3), sample["observation"], sample["next", "observation"], gamma=0.99)
+    torch.testing.assert_close(sample["next", "reward"].squeeze(-1), again)
+
+    t = MIReward(GaussianKernelCritic(2), lambda_f=0.5, out_key="mi_reward", mode="replace", memory_size=8)
+    env = make_env(POINT_REACH_ID).append_transform(t)
+    check_env_specs(env)
+    td = env.rollout(20)
+    assert torch.isfinite(td["next", "mi_reward"]).all()
+    assert t._memory_states.shape == (8, 2)  # bounded FIFO memory
+
+
+def test_mi_reward_bad_input():
+    with pytest.raises(ValueError, match="lambda_f"):
+        MIReward(GaussianKernelCritic(2), lambda_f=-1)
+    with pytest.raises(TypeError, match="MICritic"):
+        MIReward(torch.nn.Linear(2, 1))
+    with pytest.raises(ValueError, match="at least 2 transitions"):
+        MIReward(GaussianKernelCritic(3), lambda_f=1.0)(make_batch(1))
+    with pytest.raises(ValueError, match="states of size 2"):
+        MIReward(GaussianKernelCritic(2), lambda_f=1.0)(make_batch(4, obs_dim=3))
+    with pytest.raises(KeyError, match="MIReward reads"):
+        MIReward(GaussianKernelCritic(3))(make_batch(4).exclude("observation"))
+    with pytest.raises(ValueError, match="bandwidth"):
+        GaussianKernelCritic(2, bandwidth=0)
+
+
+def test_learned_critic_learns_dependence_with_nwj():
+    torch.manual_seed(0)
+    critic = LearnedCritic(2, hidden_sizes=(64,), embedding_dim=16)
+    loss = NWJCriticLoss(critic)
+    opt = torch.optim.Adam(critic.parameters(), lr=3e-3)
+
+    def batch(n=256):
+        s = torch.randn(n, 2)
+        return TensorDict(observation=s, next=TensorDict(observation=s + 0.3 * torch.randn(n, 2), batch_size=[n]),
+                          batch_size=[n])
+
+    start = loss(batch())["mi_estimate"].item()
+    for _ in range(400):
+        out = loss(batch())
+        opt.zero_grad()
+        out["loss_critic"].backward()
+        opt.step()
+    estimates = [loss(batch(1024))["mi_estimate"].item() for _ in range(5)]
+    # true I(s; s') for s' = s + 0.3 eps in 2-D: 2 * 0.5 * log(1 + 1 / 0.09) = 2.49 nats
+    assert start < 0.5
+    assert 1.2 < sum(estimates) / 5 < 2.49 + 0.1  # a lower bound that has learned most of it

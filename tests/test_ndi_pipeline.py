@@ -1,0 +1,61 @@
+"""The NDI reward composed with TorchRL's SACLoss, replay buffer and env."""
+import torch
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs.utils import check_env_specs
+
+from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
+from torchrl_ndi.data import expert_demonstrations
+from torchrl_ndi.density import MADE
+from torchrl_ndi.envs import POINT_REACH_ID, make_env
+from torchrl_ndi.objectives import DensityNLLLoss
+from torchrl_ndi.training import fit_density
+from torchrl_ndi.transforms import GaussianKernelCritic, density_reward_floor, mi_reward_terms, ndi_reward
+
+
+def _parts():
+    demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=2, seed=0)
+    made = MADE(2, 2, hidden_sizes=(32, 32))
+    fit_density(DensityNLLLoss(made), demos, epochs=20, lr=1e-3, progress=False)
+    critic = GaussianKernelCritic(2)
+    critic.fit_standardization(demos["observation"])
+    floor = density_reward_floor(made, demos, margin=20.0)
+    return made, critic, floor
+
+
+def test_sac_loss_reads_the_ndi_reward_from_the_replay_buffer():
+    made, critic, floor = _parts()
+    env = make_env(POINT_REACH_ID, seed=0)
+    obs_spec, act_spec = env.observation_spec["observation"], env.action_spec
+    actor = make_sac_actor(obs_spec, act_spec, hidden_sizes=(32, 32))
+    loss, updater = make_sac_loss(actor, make_sac_qvalue(obs_spec, act_spec, hidden_sizes=(32, 32)),
+                                  action_spec=act_spec)
+    rb = TensorDictReplayBuffer(storage=LazyTensorStorage(1000), batch_size=64,
+                                transform=ndi_reward(made, critic, lambda_f=0.005, reward_floor=floor))
+    rb.extend(env.rollout(200, break_when_any_done=False).reshape(-1))
+    batch = rb.sample()
+    expected = made.log_prob(batch["observation"], batch["action"]).clamp_min(floor) + 0.005 * mi_reward_terms(
+        critic, batch["observation"], batch["next", "observation"], gamma=0.99)
+    expected = torch.where(batch["next", "terminated"].squeeze(-1), expected + 0.99 * floor / 0.01, expected)
+    torch.testing.assert_close(batch["next", "reward"].squeeze(-1), expected)
+
+    # SACLoss's critic target moves with the reward key the transforms wrote
+    raw = batch.clone()
+    raw["next", "reward"] = torch.zeros_like(raw["next", "reward"])
+    torch.manual_seed(0)
+    with_ndi = loss(batch)
+    torch.manual_seed(0)
+    with_zero = loss(raw)
+    assert not torch.allclose(with_ndi["loss_qvalue"], with_zero["loss_qvalue"])
+    for key in ("loss_actor", "loss_qvalue", "loss_alpha"):
+        assert torch.isfinite(with_ndi[key])
+    with_ndi["loss_qvalue"].backward()
+    updater.step()
+
+
+def test_ndi_reward_on_env_passes_check_env_specs():
+    made, critic, floor = _parts()
+    env = make_env(POINT_REACH_ID).append_transform(ndi_reward(made, critic, reward_floor=floor))
+    check_env_specs(env)
+    td = env.rollout(30)
+    assert torch.isfinite(td["next", "reward"]).all()
+    assert (td["next", "reward"] >= floor).all()

@@ -1,0 +1,42 @@
+import pytest
+import torch
+
+from torchrl_ndi.density import MADE, EnergyModel, load_density, save_density
+from torchrl_ndi.training import Checkpointer
+
+
+@pytest.mark.parametrize("cls", [MADE, EnergyModel])
+def test_density_round_trip_keeps_standardisation(tmp_path, cls):
+    model = cls(3, 2, hidden_sizes=(16, 16))
+    model.fit_standardization(torch.randn(50, 3) * 4 + 1, torch.randn(50, 2))
+    model.eval()
+    path = save_density(model, tmp_path / "q.pt")
+    back = load_density(path).eval()
+    obs, act = torch.randn(10, 3), torch.randn(10, 2)
+    torch.testing.assert_close(model.log_prob(obs, act), back.log_prob(obs, act))
+    torch.testing.assert_close(model.scale, back.scale)
+
+
+def test_density_load_errors(tmp_path):
+    (tmp_path / "junk.pt").write_bytes(b"not a torch file")
+    with pytest.raises(ValueError, match="junk.pt"):
+        load_density(tmp_path / "junk.pt")
+    with pytest.raises(FileNotFoundError):
+        load_density(tmp_path / "none.pt")
+
+
+def test_checkpointer_round_trip(tmp_path):
+    net = torch.nn.Linear(3, 3)
+    opt = torch.optim.Adam(net.parameters())
+    net(torch.randn(2, 3)).sum().backward()
+    opt.step()
+    ckpt = Checkpointer(tmp_path / "run" / "ckpt.pt")
+    ckpt.save({"net": net, "opt": opt}, frames=123)
+    net2 = torch.nn.Linear(3, 3)
+    opt2 = torch.optim.Adam(net2.parameters())
+    counters = ckpt.restore({"net": net2, "opt": opt2})
+    assert counters["frames"] == 123
+    torch.testing.assert_close(net.weight, net2.weight)
+    assert opt2.state_dict()["state"][0]["step"] == 1
+    with pytest.raises(KeyError, match="another kind of run"):
+        ckpt.restore({"net": net2, "other": opt2})
