@@ -33,7 +33,7 @@ from torchrl_ndi.data import expert_demonstrations
 from torchrl_ndi.density import MADE, EnergyModel, load_density, save_density
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.objectives import DensityNLLLoss, NWJCriticLoss, SlicedScoreMatchingLoss
-from torchrl_ndi.training import Checkpointer, ReplayBufferState, evaluate_policy, fit_density
+from torchrl_ndi.training import Checkpointer, ReplayBufferState, SACUpdater, evaluate_policy, fit_density
 from torchrl_ndi.transforms import GaussianKernelCritic, LearnedCritic, density_reward_floor, ndi_reward
 
 log = logging.getLogger("ndi_sac")
@@ -94,10 +94,9 @@ def main(cfg: DictConfig) -> float:
     qvalue = make_sac_qvalue(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes), device=device)
     loss, target_updater = make_sac_loss(actor, qvalue, gamma=cfg.sac.gamma, tau=cfg.sac.tau,
                                          action_spec=action_spec)
-    actor_opt = torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), lr=cfg.sac.actor_lr)
-    critic_opt = torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), lr=cfg.sac.critic_lr)
-    alpha_opt = torch.optim.Adam([loss.log_alpha], lr=cfg.sac.alpha_lr)
-    optimizers = {"actor_opt": actor_opt, "critic_opt": critic_opt, "alpha_opt": alpha_opt}
+    sac = SACUpdater(loss, target_updater, actor_lr=cfg.sac.actor_lr, critic_lr=cfg.sac.critic_lr,
+                     alpha_lr=cfg.sac.alpha_lr)
+    optimizers = sac.optimizers()
     if cfg.reward.critic == "learned":
         mi_loss = NWJCriticLoss(critic)
         optimizers["mi_critic_opt"] = torch.optim.Adam(critic.parameters(), lr=cfg.reward.critic_lr)
@@ -135,36 +134,28 @@ def main(cfg: DictConfig) -> float:
     else:
         collector = []
     bar = tqdm(total=cfg.sac.total_frames, initial=frames, desc="NDI-SAC", disable=not cfg.progress)
-    updates_owed, start = 0.0, time.perf_counter()
+    updates_owed, start, start_frames = 0.0, time.perf_counter(), frames
 
     # ---- Phase 2: SAC on the NDI reward ----------------------------------------------------------
     for data in collector:
         replay_buffer.extend(data.reshape(-1))
         frames += data.numel()
         bar.update(data.numel())
-        metrics = {}
+        metrics, sac_metrics = {}, None
         if frames >= cfg.sac.init_random_frames:
             updates_owed += data.numel() * cfg.sac.utd_ratio
             while updates_owed >= 1:
                 updates_owed -= 1
                 batch = replay_buffer.sample()
-                loss_td = loss(batch)
-                actor_opt.zero_grad(); loss_td["loss_actor"].backward(); actor_opt.step()
-                critic_opt.zero_grad(); loss_td["loss_qvalue"].backward(); critic_opt.step()
-                alpha_opt.zero_grad(); loss_td["loss_alpha"].backward(); alpha_opt.step()
-                target_updater.step()
+                sac_metrics = sac.step(batch)
                 if cfg.reward.critic == "learned":
                     mi_td = mi_loss(batch)
                     optimizers["mi_critic_opt"].zero_grad(); mi_td["loss_critic"].backward()
                     optimizers["mi_critic_opt"].step()
                     metrics["train/mi_estimate"] = mi_td["mi_estimate"].item()
-            metrics.update({
-                "train/loss_actor": loss_td["loss_actor"].item(),
-                "train/loss_qvalue": loss_td["loss_qvalue"].item(),
-                "train/alpha": loss_td["alpha"].item(),
-                "train/entropy": loss_td["entropy"].item(),
-                "train/ndi_reward": batch["next", "reward"].mean().item(),
-            })
+            if sac_metrics is not None:
+                metrics.update({f"train/{k}": v.item() for k, v in sac_metrics.items()})
+                metrics["train/ndi_reward"] = batch["next", "reward"].mean().item()
 
         # Deterministic evaluation on the true env reward; keep the best imitator.
         if frames % cfg.eval.interval < data.numel() or frames >= cfg.sac.total_frames:
@@ -183,7 +174,7 @@ def main(cfg: DictConfig) -> float:
         if logger is not None:
             for name, value in metrics.items():
                 logger.log_scalar(name, value, step=frames)
-            logger.log_scalar("train/fps", (frames - bar.n + bar.n) / max(time.perf_counter() - start, 1e-9), step=frames)
+            logger.log_scalar("train/fps", (frames - start_frames) / (time.perf_counter() - start), step=frames)
         if frames % cfg.checkpoint.interval < data.numel() or frames >= cfg.sac.total_frames:
             checkpointer.save(stateful, frames=frames, best_imitation=best_imitation)
         collector.update_policy_weights_()

@@ -2,5 +2,6 @@
 from torchrl_ndi.training.checkpoint import Checkpointer, ReplayBufferState
 from torchrl_ndi.training.density_fitting import DensityFitResult, fit_density
 from torchrl_ndi.training.evaluation import EvaluationResult, evaluate_policy
+from torchrl_ndi.training.sac_updater import SACUpdater
 
-__all__ = ["Checkpointer", "ReplayBufferState", "DensityFitResult", "EvaluationResult", "evaluate_policy", "fit_density"]
+__all__ = ["Checkpointer", "ReplayBufferState", "DensityFitResult", "EvaluationResult", "SACUpdater", "evaluate_policy", "fit_density"]

@@ -1,0 +1,43 @@
+# SAC expert on the true env reward, the source of the shipped demonstrations.
+#   python examples/train_expert.py env.name=Hopper-v5 sac.total_frames=1000000
+env:
+  name: Hopper-v5
+  max_episode_steps: 1000
+
+sac:                    # Haarnoja et al. (2018) defaults
+  total_frames: 1000000
+  init_random_frames: 10000
+  frames_per_batch: 1000
+  utd_ratio: 1.0
+  batch_size: 256
+  buffer_size: 1000000
+  gamma: 0.99
+  tau: 0.005
+  actor_lr: 3.0e-4
+  critic_lr: 3.0e-4
+  alpha_lr: 3.0e-4
+  hidden_sizes: [256, 256]
+
+eval:
+  interval: 25000
+  episodes: 5
+
+logger:
+  backend: csv
+  exp_name: expert
+  log_dir: runs
+
+checkpoint:
+  interval: 25000
+  resume: true
+
+seed: 0
+device: cpu
+threads: 0              # torch intra-op threads; 0 = torch's default
+progress: true
+
+hydra:
+  run:
+    dir: ${logger.log_dir}/${logger.exp_name}/${env.name}/seed${seed}
+  job:
+    chdir: false
