@@ -9,7 +9,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from torchrl_ndi.density.base import DensityModel
+from torchrl_ndi.density.base import DensityModel, check_hidden_sizes
 from torchrl_ndi.density.layers import GainLinear, maybe_spectral_norm
 
 __all__ = ["EnergyModel"]
@@ -53,9 +53,7 @@ class EnergyModel(DensityModel):
         spectral_norm: bool = True,
     ) -> None:
         super().__init__(observation_dim, action_dim)
-        if len(hidden_sizes) < 1 or any(h < 1 for h in hidden_sizes):
-            raise ValueError(f"hidden_sizes must be non-empty positive ints, got {hidden_sizes}.")
-        self.hidden_sizes = tuple(int(h) for h in hidden_sizes)
+        self.hidden_sizes = check_hidden_sizes(hidden_sizes)
         self.spectral_norm = bool(spectral_norm)
         layers: list[nn.Module] = []
         prev = self.input_dim

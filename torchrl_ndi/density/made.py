@@ -10,7 +10,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from torchrl_ndi.density.base import DensityModel, gaussian_log_prob
+from torchrl_ndi.density.base import DensityModel, check_hidden_sizes, gaussian_log_prob
 from torchrl_ndi.density.layers import GainLinear, MaskedLinear, maybe_spectral_norm
 
 __all__ = ["MADE"]
@@ -62,9 +62,7 @@ class MADE(DensityModel):
         super().__init__(observation_dim, action_dim)
         if num_components < 1:
             raise ValueError(f"num_components must be >= 1, got {num_components}.")
-        if len(hidden_sizes) < 1 or any(h < 1 for h in hidden_sizes):
-            raise ValueError(f"hidden_sizes must be non-empty positive ints, got {hidden_sizes}.")
-        self.hidden_sizes = tuple(int(h) for h in hidden_sizes)
+        self.hidden_sizes = check_hidden_sizes(hidden_sizes)
         self.num_components = int(num_components)
         self.spectral_norm = bool(spectral_norm)
         dim = self.input_dim

@@ -1,35 +1,16 @@
 """Maximum-likelihood loss of a normalised density model (NDI+MADE, phase 1)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import dispatch
-from tensordict.utils import NestedKey
-from torchrl.objectives import LossModule
 
 from torchrl_ndi.density.base import DensityModel
+from torchrl_ndi.objectives.state_action_loss import StateActionLoss
 
 __all__ = ["DensityNLLLoss"]
 
 
-def read_pairs(tensordict: TensorDictBase, keys, loss_name: str):
-    """Fetches ``(observation, action)`` from ``tensordict`` with an error naming a missing key."""
-    out = []
-    for name in ("observation", "action"):
-        key = getattr(keys, name)
-        value = tensordict.get(key, None)
-        if value is None:
-            raise KeyError(
-                f"{loss_name} expects the {name} at key {key!r}, which the input tensordict lacks "
-                f"(it has {sorted(map(str, tensordict.keys(True, True)))}). "
-                f"Use {loss_name}.set_keys({name}=...) to point it elsewhere."
-            )
-        out.append(value)
-    return out
-
-
-class DensityNLLLoss(LossModule):
+class DensityNLLLoss(StateActionLoss):
     """Negative log-likelihood ``-mean log q(s, a)`` of expert pairs.
 
     The phase-1 objective of NDI+MADE (Kim et al., "Imitation with Neural Density
@@ -51,41 +32,18 @@ class DensityNLLLoss(LossModule):
         torch.Size([])
     """
 
-    @dataclass
-    class _AcceptedKeys:
-        """Configurable tensordict keys.
-
-        Attributes:
-            observation (NestedKey): the expert observation. Defaults to ``"observation"``.
-            action (NestedKey): the expert action. Defaults to ``"action"``.
-        """
-
-        observation: NestedKey = "observation"
-        action: NestedKey = "action"
-
-    default_keys = _AcceptedKeys
     out_keys = ["loss_density"]
 
     def __init__(self, density: DensityModel) -> None:
-        super().__init__()
-        if not isinstance(density, DensityModel):
-            raise TypeError(f"density must be a DensityModel, got {type(density).__name__}.")
+        super().__init__(density)
         if not density.is_normalized:
             raise ValueError(
                 f"{type(density).__name__} has no normalised log-density, so its likelihood cannot be "
                 "maximised; train it with SlicedScoreMatchingLoss instead."
             )
-        self.density = density
-
-    @property
-    def in_keys(self):
-        return [self.tensor_keys.observation, self.tensor_keys.action]
-
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass
 
     @dispatch
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        observation, action = read_pairs(tensordict, self.tensor_keys, type(self).__name__)
+        observation, action = self.read_pairs(tensordict)
         loss = -self.density.log_prob(observation, action).mean()
         return TensorDict({"loss_density": loss}, batch_size=[])

@@ -1,17 +1,14 @@
 """Sliced score matching (Song et al., UAI 2019) for energy-based density models (NDI+EBM)."""
 from __future__ import annotations
 
-from dataclasses import dataclass
 from enum import Enum
 
 import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import dispatch
-from tensordict.utils import NestedKey
-from torchrl.objectives import LossModule
 
 from torchrl_ndi.density.base import DensityModel
-from torchrl_ndi.objectives.density_nll import read_pairs
+from torchrl_ndi.objectives.state_action_loss import StateActionLoss
 
 __all__ = ["SlicedScoreMatchingLoss", "ScoreMatchingVariant", "ProjectionDistribution"]
 
@@ -35,7 +32,7 @@ class ProjectionDistribution(str, Enum):
     RADEMACHER = "rademacher"
 
 
-class SlicedScoreMatchingLoss(LossModule):
+class SlicedScoreMatchingLoss(StateActionLoss):
     """Sliced score matching loss of a density model, on standardised ``(s, a)``.
 
     The score ``s(z) = grad_z log q(z)`` is taken by autograd of the model's
@@ -64,19 +61,6 @@ class SlicedScoreMatchingLoss(LossModule):
         True
     """
 
-    @dataclass
-    class _AcceptedKeys:
-        """Configurable tensordict keys.
-
-        Attributes:
-            observation (NestedKey): the expert observation. Defaults to ``"observation"``.
-            action (NestedKey): the expert action. Defaults to ``"action"``.
-        """
-
-        observation: NestedKey = "observation"
-        action: NestedKey = "action"
-
-    default_keys = _AcceptedKeys
     out_keys = ["loss_ssm"]
 
     def __init__(
@@ -87,9 +71,7 @@ class SlicedScoreMatchingLoss(LossModule):
         projection: ProjectionDistribution | str = ProjectionDistribution.GAUSSIAN,
         num_projections: int = 1,
     ) -> None:
-        super().__init__()
-        if not isinstance(density, DensityModel):
-            raise TypeError(f"density must be a DensityModel, got {type(density).__name__}.")
+        super().__init__(density)
         try:
             self.variant = ScoreMatchingVariant(variant)
             self.projection = ProjectionDistribution(projection)
@@ -101,14 +83,6 @@ class SlicedScoreMatchingLoss(LossModule):
         if num_projections < 1:
             raise ValueError(f"num_projections must be >= 1, got {num_projections}.")
         self.num_projections = int(num_projections)
-        self.density = density
-
-    @property
-    def in_keys(self):
-        return [self.tensor_keys.observation, self.tensor_keys.action]
-
-    def _forward_value_estimator_keys(self, **kwargs) -> None:
-        pass
 
     def _projections(self, z: torch.Tensor) -> torch.Tensor:
         v = torch.randn_like(z)
@@ -118,7 +92,7 @@ class SlicedScoreMatchingLoss(LossModule):
 
     @dispatch
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        observation, action = read_pairs(tensordict, self.tensor_keys, type(self).__name__)
+        observation, action = self.read_pairs(tensordict)
         z = self.density.standardize(observation, action).detach()
         z = z.unsqueeze(0).expand(self.num_projections, *z.shape).reshape(-1, z.shape[-1])
         z.requires_grad_(True)

@@ -4,7 +4,7 @@ from torchrl_ndi.transforms.critics import GaussianKernelCritic, LearnedCritic, 
 from torchrl_ndi.transforms.density_reward import DensityReward
 from torchrl_ndi.transforms.mi_reward import MIReward, mi_reward_terms
 from torchrl_ndi.transforms.ndi_reward import density_reward_floor, ndi_reward
-from torchrl_ndi.transforms.reward_writing import RewardMode
+from torchrl_ndi.transforms.reward_term import RewardMode, RewardTermTransform
 
 __all__ = [
     "AbsorbingStateReward",
@@ -14,6 +14,7 @@ __all__ = [
     "MICritic",
     "MIReward",
     "RewardMode",
+    "RewardTermTransform",
     "density_reward_floor",
     "mi_reward_terms",
     "ndi_reward",

@@ -4,15 +4,14 @@ from __future__ import annotations
 import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
-from torchrl.envs.transforms import Transform
 
 from torchrl_ndi.density.base import DensityModel
-from torchrl_ndi.transforms.reward_writing import RewardMode, add_reward_spec, next_key, write_reward
+from torchrl_ndi.transforms.reward_term import RewardMode, RewardTermTransform
 
 __all__ = ["DensityReward"]
 
 
-class DensityReward(Transform):
+class DensityReward(RewardTermTransform):
     """Writes ``scale * clip(log q(s_t, a_t))`` as the reward of each transition.
 
     The imitation reward of Neural Density Imitation (Kim et al., "Imitation with
@@ -76,11 +75,9 @@ class DensityReward(Transform):
             raise TypeError(f"density must be a DensityModel, got {type(density).__name__}.")
         if clip_min is not None and clip_max is not None and clip_min >= clip_max:
             raise ValueError(f"clip_min ({clip_min}) must be below clip_max ({clip_max}).")
-        super().__init__(in_keys=[observation_key, action_key], out_keys=[out_key])
+        super().__init__(in_keys=[observation_key, action_key], out_key=out_key, mode=mode)
         self.density = density.requires_grad_(False)
         self.density.eval()
-        self.reward_key = out_key
-        self.mode = RewardMode(mode)
         self.scale = float(scale)
         self.clip_min = clip_min
         self.clip_max = clip_max
@@ -93,36 +90,8 @@ class DensityReward(Transform):
             log_q = log_q.clamp(self.clip_min, self.clip_max)
         return (self.scale * log_q).unsqueeze(-1)
 
-    def _read(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
-        values = []
-        for key in self.in_keys:
-            value = tensordict.get(key, None)
-            if value is None:
-                raise KeyError(
-                    f"DensityReward reads {key!r}, which the tensordict lacks "
-                    f"(it has {sorted(map(str, tensordict.keys(True, True)))}); set observation_key / action_key."
-                )
-            values.append(value)
-        return values[0], values[1]
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        observation, action = self._read(tensordict)
-        next_td = tensordict.get("next", None)
-        if next_td is None:
-            raise KeyError("DensityReward on a batch of transitions needs a 'next' sub-tensordict to write to.")
-        write_reward(next_td, self.reward_key, self.reward(observation, action), self.mode, "DensityReward")
-        return tensordict
-
-    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        observation, action = self._read(tensordict)
-        write_reward(next_tensordict, self.reward_key, self.reward(observation, action), self.mode, "DensityReward")
-        return next_tensordict
-
-    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
-        return next_tensordict
-
-    def transform_reward_spec(self, reward_spec):
-        return add_reward_spec(reward_spec, self.reward_key)
+    def term(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> torch.Tensor:
+        return self.reward(self.read(tensordict, self.in_keys[0]), self.read(tensordict, self.in_keys[1]))
 
     def extra_repr(self) -> str:
         return f"mode={self.mode.value}, scale={self.scale}, clip=({self.clip_min}, {self.clip_max})"

@@ -6,10 +6,9 @@ import math
 import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
-from torchrl.envs.transforms import Transform
 
 from torchrl_ndi.transforms.critics import MICritic
-from torchrl_ndi.transforms.reward_writing import RewardMode, add_reward_spec, next_key, write_reward
+from torchrl_ndi.transforms.reward_term import RewardMode, RewardTermTransform, next_key
 
 __all__ = ["MIReward", "mi_reward_terms"]
 
@@ -57,7 +56,7 @@ def mi_reward_terms(
     return gamma * joint - (gamma / math.e) * (over_states + over_next)
 
 
-class MIReward(Transform):
+class MIReward(RewardTermTransform):
     """Adds ``lambda_f * r_f(s_t, s_{t+1})``, the MI term of the SAELBO, to the reward.
 
     Theorem 2 of Kim et al. ("Imitation with Neural Density Models", NeurIPS 2021)
@@ -121,13 +120,11 @@ class MIReward(Transform):
             raise ValueError(f"gamma must be in [0, 1], got {gamma}.")
         if memory_size < 1:
             raise ValueError(f"memory_size must be >= 1, got {memory_size}.")
-        super().__init__(in_keys=[observation_key, next_key(observation_key)], out_keys=[out_key])
+        super().__init__(in_keys=[observation_key, next_key(observation_key)], out_key=out_key, mode=mode)
         self.critic = critic
         self.lambda_f = float(lambda_f)
         self.gamma = float(gamma)
         self.observation_key = observation_key
-        self.reward_key = out_key
-        self.mode = RewardMode(mode)
         self.memory_size = int(memory_size)
         self.register_buffer("_memory_states", torch.zeros(0, critic.state_dim), persistent=False)
         self.register_buffer("_memory_next", torch.zeros(0, critic.state_dim), persistent=False)
@@ -146,25 +143,14 @@ class MIReward(Transform):
             )
         return (self.lambda_f * r_f).reshape(*batch_shape, 1)
 
-    def _get(self, tensordict: TensorDictBase, key: NestedKey) -> torch.Tensor:
-        value = tensordict.get(key, None)
-        if value is None:
-            raise KeyError(
-                f"MIReward reads {key!r}, which the tensordict lacks "
-                f"(it has {sorted(map(str, tensordict.keys(True, True)))}); set observation_key."
-            )
-        return value
-
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        states = self._get(tensordict, self.in_keys[0])
-        next_states = self._get(tensordict, self.in_keys[1])
-        term = self._term(states, next_states)
-        write_reward(tensordict.get("next"), self.reward_key, term, self.mode, "MIReward")
-        return tensordict
+    def term(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> torch.Tensor:
+        """Replay-buffer path: marginals from the other transitions of the batch."""
+        return self._term(self.read(tensordict, self.observation_key), self.read(next_tensordict, self.observation_key))
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        states = self._get(tensordict, self.observation_key)
-        next_states = self._get(next_tensordict, self.observation_key)
+        """Env path: marginals from the FIFO memory of recent transitions."""
+        states = self.read(tensordict, self.observation_key)
+        next_states = self.read(next_tensordict, self.observation_key)
         flat_s = states.reshape(-1, states.shape[-1])
         flat_n = next_states.reshape(-1, next_states.shape[-1])
         if self._memory_states.shape[0]:
@@ -176,14 +162,8 @@ class MIReward(Transform):
         term = self._term(states, next_states, **marginals)
         self._memory_states = torch.cat([self._memory_states.to(flat_s), flat_s.detach()])[-self.memory_size :]
         self._memory_next = torch.cat([self._memory_next.to(flat_n), flat_n.detach()])[-self.memory_size :]
-        write_reward(next_tensordict, self.reward_key, term, self.mode, "MIReward")
+        self._write(next_tensordict, term)
         return next_tensordict
-
-    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
-        return next_tensordict
-
-    def transform_reward_spec(self, reward_spec):
-        return add_reward_spec(reward_spec, self.reward_key)
 
     def extra_repr(self) -> str:
         return f"lambda_f={self.lambda_f}, gamma={self.gamma}, mode={self.mode.value}"

@@ -1,0 +1,120 @@
+"""The base of every reward-term transform: reading its inputs, writing its term, its spec."""
+from __future__ import annotations
+
+from enum import Enum
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
+from torchrl.data import Composite, Unbounded
+from torchrl.envs.transforms import Transform
+
+__all__ = ["RewardMode", "RewardTermTransform", "write_reward", "add_reward_spec", "next_key"]
+
+
+class RewardMode(str, Enum):
+    """How a reward term reaches its output key.
+
+    * ``REPLACE``: the key is set to the term (e.g. NDI's ``log q`` replaces the env reward).
+    * ``ADD``: the term is added to the value already at the key (the key must exist),
+      e.g. the MI reward added on top of the density reward.
+    """
+
+    REPLACE = "replace"
+    ADD = "add"
+
+
+def next_key(key: NestedKey) -> tuple:
+    """``("next", *key)``."""
+    return ("next", key) if isinstance(key, str) else ("next", *key)
+
+
+def write_reward(
+    next_tensordict: TensorDictBase, key: NestedKey, term: torch.Tensor, mode: RewardMode, owner: str
+) -> None:
+    """Writes ``term`` (shape ``[..., 1]``) at ``key`` of ``next_tensordict`` according to ``mode``."""
+    if mode is RewardMode.ADD:
+        current = next_tensordict.get(key, None)
+        if current is None:
+            raise KeyError(
+                f"{owner} is in mode='add' but there is no reward at {key!r} to add to; put a "
+                "transform that writes it first, or use mode='replace'."
+            )
+        if current.shape != term.shape:
+            raise ValueError(
+                f"{owner}: the reward at {key!r} has shape {tuple(current.shape)} but the term "
+                f"has shape {tuple(term.shape)}."
+            )
+        term = current + term.to(current.dtype)
+    next_tensordict.set(key, term)
+
+
+def add_reward_spec(reward_spec: Composite, key: NestedKey) -> Composite:
+    """Registers an unbounded float reward entry at ``key`` shaped like the env's reward."""
+    if key in reward_spec.keys(True, True):
+        ref = reward_spec[key]
+        reward_spec[key] = Unbounded(shape=ref.shape, device=ref.device, dtype=ref.dtype)
+        return reward_spec
+    shape, device = (*reward_spec.shape, 1), reward_spec.device
+    for leaf in reward_spec.keys(True, True):
+        shape, device = reward_spec[leaf].shape, reward_spec[leaf].device
+        break
+    reward_spec[key] = Unbounded(shape=shape, device=device, dtype=torch.float32)
+    return reward_spec
+
+
+class RewardTermTransform(Transform):
+    """A transform that computes one reward term per transition and writes it to a reward key.
+
+    Subclasses implement :meth:`term`, which reads the root tensordict (``s_t``, ``a_t``)
+    and the ``"next"`` one (``s_{t+1}``). The same code then serves the three TorchRL
+    uses: :meth:`forward` on a replay-buffer batch (which holds ``"next"`` nested),
+    :meth:`_step` inside a :class:`~torchrl.envs.TransformedEnv`, and a place in
+    :class:`~torchrl.envs.Compose`. The output key gets an unbounded float reward spec.
+
+    Args:
+        in_keys: the keys read (for TorchRL's bookkeeping and error messages).
+        out_key: the reward entry, relative to ``"next"``.
+        mode: :class:`RewardMode`.
+    """
+
+    def __init__(self, *, in_keys, out_key: NestedKey, mode: RewardMode | str) -> None:
+        super().__init__(in_keys=in_keys, out_keys=[out_key])
+        self.reward_key = out_key
+        self.mode = RewardMode(mode)
+
+    def term(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> torch.Tensor:
+        """The reward term, shaped like the reward (``[..., 1]``)."""
+        raise NotImplementedError
+
+    def read(self, tensordict: TensorDictBase, key: NestedKey) -> torch.Tensor:
+        """``tensordict[key]``, or a KeyError that names the transform, the key and what is there."""
+        value = tensordict.get(key, None)
+        if value is None:
+            raise KeyError(
+                f"{type(self).__name__} reads {key!r}, which the tensordict lacks "
+                f"(it has {sorted(map(str, tensordict.keys(True, True)))}); set its key arguments."
+            )
+        return value
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        next_tensordict = tensordict.get("next", None)
+        if next_tensordict is None:
+            raise KeyError(
+                f"{type(self).__name__} on a batch of transitions needs a 'next' sub-tensordict."
+            )
+        self._write(next_tensordict, self.term(tensordict, next_tensordict))
+        return tensordict
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        self._write(next_tensordict, self.term(tensordict, next_tensordict))
+        return next_tensordict
+
+    def _write(self, next_tensordict: TensorDictBase, term: torch.Tensor) -> None:
+        write_reward(next_tensordict, self.reward_key, term, self.mode, type(self).__name__)
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        return next_tensordict  # reset: no transition, no reward
+
+    def transform_reward_spec(self, reward_spec):
+        return add_reward_spec(reward_spec, self.reward_key)
