@@ -40,3 +40,21 @@ def test_checkpointer_round_trip(tmp_path):
     assert opt2.state_dict()["state"][0]["step"] == 1
     with pytest.raises(KeyError, match="another kind of run"):
         ckpt.restore({"net": net2, "other": opt2})
+
+
+def test_replay_buffer_state_saves_only_filled_rows(tmp_path):
+    from tensordict import TensorDict
+    from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+    from torchrl_ndi.training import ReplayBufferState
+
+    rb = TensorDictReplayBuffer(storage=LazyTensorStorage(100_000), batch_size=4)
+    rb.extend(TensorDict(obs=torch.randn(120, 10), batch_size=[120]))
+    ckpt = Checkpointer(tmp_path / "rb.pt")
+    ckpt.save({"rb": ReplayBufferState(rb)})
+    # 120 rows x 10 floats is ~5 KB; the pre-allocated 100k-row storage would be ~4 MB
+    assert ckpt.path.stat().st_size < 100_000
+    back = TensorDictReplayBuffer(storage=LazyTensorStorage(100_000), batch_size=4)
+    ckpt.restore({"rb": ReplayBufferState(back)})
+    assert len(back) == 120
+    torch.testing.assert_close(back.storage[:120]["obs"], rb.storage[:120]["obs"])

@@ -38,7 +38,8 @@ class ReplayBufferState:
     def state_dict(self) -> dict:
         rb = self.replay_buffer
         n = len(rb)
-        rows = rb.storage[:n].to_dict() if n else {}
+        # clone: the rows are views of the pre-allocated storage, which torch.save would write whole
+        rows = rb.storage[:n].clone().to_dict() if n else {}
         return {"rows": rows, "size": n, "writer": rb._writer.state_dict()}
 
     def load_state_dict(self, state_dict: dict) -> None:
