@@ -29,7 +29,7 @@ from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
 from torchrl_ndi.atomic_io import atomic_torch_save
-from torchrl_ndi.data import expert_demonstrations
+from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.density import MADE, EnergyModel, load_density, save_density
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.objectives import DensityNLLLoss, NWJCriticLoss, SlicedScoreMatchingLoss

@@ -3,7 +3,6 @@ import torch
 from tensordict import TensorDict
 
 from torchrl_ndi.data import (
-    expert_demonstrations,
     load_demonstrations,
     save_demonstrations,
     select_trajectories,
@@ -11,6 +10,7 @@ from torchrl_ndi.data import (
 )
 from torchrl_ndi.density import MADE
 from torchrl_ndi.envs import POINT_REACH_ID
+from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.objectives import DensityNLLLoss
 from torchrl_ndi.training import fit_density
 

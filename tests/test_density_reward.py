@@ -5,7 +5,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import Compose
 from torchrl.envs.utils import check_env_specs
 
-from torchrl_ndi.data import expert_demonstrations
+from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.density import MADE
 from torchrl_ndi.envs import POINT_REACH_ID, make_env
 from torchrl_ndi.objectives import DensityNLLLoss

@@ -4,7 +4,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.utils import check_env_specs
 
 from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
-from torchrl_ndi.data import expert_demonstrations
+from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.density import MADE
 from torchrl_ndi.envs import POINT_REACH_ID, make_env
 from torchrl_ndi.objectives import DensityNLLLoss

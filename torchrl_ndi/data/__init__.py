@@ -1,6 +1,5 @@
 """Demonstrations: validation, sub-sampling by seed, saving and recording."""
 from torchrl_ndi.data.collection import collect_demonstrations
-from torchrl_ndi.data.sources import BUILT_IN_EXPERT_SEED, expert_demonstrations
 from torchrl_ndi.data.demonstrations import (
     TRAJECTORY_KEY,
     load_demonstrations,
@@ -10,8 +9,6 @@ from torchrl_ndi.data.demonstrations import (
 )
 
 __all__ = [
-    "BUILT_IN_EXPERT_SEED",
-    "expert_demonstrations",
     "TRAJECTORY_KEY",
     "collect_demonstrations",
     "load_demonstrations",

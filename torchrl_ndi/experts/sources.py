@@ -10,6 +10,7 @@ from torchrl_ndi.data.collection import collect_demonstrations
 from torchrl_ndi.data.demonstrations import load_demonstrations, select_trajectories
 from torchrl_ndi.envs.factory import make_env
 from torchrl_ndi.envs.point_reach import POINT_REACH_ID, make_point_reach_expert
+from torchrl_ndi.experts.store import available_experts, load_expert_demonstrations
 
 __all__ = ["expert_demonstrations", "BUILT_IN_EXPERT_SEED"]
 
@@ -29,9 +30,10 @@ def expert_demonstrations(
     """Returns ``num_trajectories`` expert demonstrations for ``env_id``, sub-sampled by ``seed``.
 
     With ``path``, they are read from a file written by
-    :func:`~torchrl_ndi.data.save_demonstrations`. Without it, tasks with a built-in
-    analytic expert (PointReach) record a pool of ``pool_size`` trajectories with a fixed
-    seed (:data:`BUILT_IN_EXPERT_SEED`) first.
+    :func:`~torchrl_ndi.data.save_demonstrations`. Without it, a task with a shipped expert
+    (:func:`~torchrl_ndi.experts.available_experts`) uses its checksum-verified
+    demonstrations; a task with a built-in analytic expert (PointReach) records a pool of
+    ``pool_size`` trajectories with a fixed seed (:data:`BUILT_IN_EXPERT_SEED`) first.
 
     Raises:
         ValueError: no file was given and the task has no built-in expert.
@@ -41,6 +43,8 @@ def expert_demonstrations(
         recorded_on = metadata.get("env_id")
         if recorded_on is not None and recorded_on != env_id:
             raise ValueError(f"{path} holds demonstrations of {recorded_on!r}, not of {env_id!r}.")
+    elif env_id in available_experts():
+        return load_expert_demonstrations(env_id, num_trajectories=num_trajectories, seed=seed)
     elif env_id == POINT_REACH_ID:
         env = make_env(env_id)
         data = collect_demonstrations(

@@ -1,0 +1,117 @@
+"""Shipped experts: export, checksums, loaders, generation on demand, and bad files."""
+import json
+from pathlib import Path
+
+import pytest
+import torch
+
+from torchrl_ndi.agents import make_sac_actor
+from torchrl_ndi.envs import POINT_REACH_ID, make_env
+from torchrl_ndi.experts import (
+    ExpertManifest,
+    available_experts,
+    expert_directory,
+    export_expert,
+    load_expert_demonstrations,
+    load_expert_policy,
+    record_trajectories,
+)
+from torchrl_ndi.training import evaluate_policy
+
+FIXTURES = Path(__file__).parent / "data" / "experts"
+
+
+def _manifest(**overrides):
+    fields = dict(
+        env_id=POINT_REACH_ID, observation_dim=2, action_dim=2, hidden_sizes=[16], gymnasium_version="x",
+        mujoco_version="x", torchrl_version="x", training_frames=0, training_seed=0, command="test",
+        expert_return_mean=0.0, expert_return_std=1.0, random_return_mean=0.0, random_return_std=1.0,
+        evaluation_episodes=1, num_trajectories=6, max_steps=20, demo_seed=100,
+        demo_exploration="deterministic", shipped_trajectories=6,
+    )
+    fields.update(overrides)
+    return ExpertManifest(**fields)
+
+
+@pytest.fixture()
+def exported(tmp_path):
+    """An untrained actor exported with 6 trajectories, 2 of them shipped, the rest generated."""
+    env = make_env(POINT_REACH_ID)
+    actor = make_sac_actor(env.observation_spec["observation"], env.action_spec, hidden_sizes=(16,))
+    demos = record_trajectories(env, actor, indices=range(6), demo_seed=100, max_steps=20, exploration="deterministic")
+    returns = torch.stack([demos["next", "reward"][demos["trajectory"] == i].sum() for i in range(6)])
+    manifest = _manifest(expert_return_mean=returns.mean().item(), expert_return_std=returns.std().item(),
+                         shipped_trajectories=2)
+    root = tmp_path / "experts"
+    export_expert(manifest, actor, demos, expert_directory(POINT_REACH_ID, root=root))
+    return root, actor, demos
+
+
+def test_round_trip_policy_and_demonstrations(exported, tmp_path):
+    root, actor, demos = exported
+    assert available_experts(root=root) == [POINT_REACH_ID]
+    loaded = load_expert_policy(POINT_REACH_ID, root=root)
+    for name, value in actor.state_dict().items():
+        torch.testing.assert_close(loaded.state_dict()[name], value)
+    # 2 trajectories shipped + 4 generated on demand, identical to the original recording
+    all6 = load_expert_demonstrations(POINT_REACH_ID, num_trajectories=6, seed=0, root=root, cache_dir=tmp_path / "c")
+    assert torch.unique(all6["trajectory"]).tolist() == list(range(6))
+    order = torch.argsort(all6["trajectory"], stable=True)
+    torch.testing.assert_close(all6["observation"][order], demos["observation"])
+    assert all6["observation"].dtype == torch.float32 and all6["action"].shape[-1] == 2
+    assert list((tmp_path / "c").rglob("generated-*.pt"))  # cached for next time
+    a = load_expert_demonstrations(POINT_REACH_ID, num_trajectories=3, seed=4, root=root, cache_dir=tmp_path / "c")
+    b = load_expert_demonstrations(POINT_REACH_ID, num_trajectories=3, seed=4, root=root, cache_dir=tmp_path / "c")
+    assert torch.equal(a["observation"], b["observation"])
+
+
+def test_checksum_mismatch_and_truncation_are_reported(exported):
+    root, _, _ = exported
+    folder = expert_directory(POINT_REACH_ID, root=root)
+    demos_file = folder / "demos.pt"
+    raw = demos_file.read_bytes()
+    demos_file.write_bytes(raw[: len(raw) // 2])
+    with pytest.raises(ValueError, match="Checksum mismatch for .*demos.pt"):
+        load_expert_demonstrations(POINT_REACH_ID, num_trajectories=1, seed=0, root=root)
+    (folder / "policy.pt").unlink()
+    with pytest.raises(FileNotFoundError, match="policy.pt"):
+        load_expert_policy(POINT_REACH_ID, root=root)
+
+
+def test_wrong_env_and_shape_mismatch(exported, tmp_path):
+    root, _, _ = exported
+    with pytest.raises(ValueError, match="no shipped expert for 'Hopper-v5'"):
+        load_expert_policy("Hopper-v5", root=root)
+    manifest_path = expert_directory(POINT_REACH_ID, root=root) / "manifest.json"
+    raw = json.loads(manifest_path.read_text())
+    raw["observation_dim"] = 5
+    manifest_path.write_text(json.dumps(raw))
+    with pytest.raises(ValueError, match="observations of size 5"):
+        load_expert_policy(POINT_REACH_ID, root=root)
+    manifest_path.write_text("{not json")
+    with pytest.raises(ValueError, match="not valid JSON"):
+        load_expert_policy(POINT_REACH_ID, root=root)
+
+
+def test_generated_demonstrations_must_match_the_manifest(tmp_path):
+    env = make_env(POINT_REACH_ID)
+    actor = make_sac_actor(env.observation_spec["observation"], env.action_spec, hidden_sizes=(16,))
+    demos = record_trajectories(env, actor, indices=range(3), demo_seed=100, max_steps=20, exploration="deterministic")
+    # a manifest claiming a far better expert than this policy: generation must refuse
+    manifest = _manifest(expert_return_mean=1000.0, expert_return_std=1.0, num_trajectories=3, shipped_trajectories=1)
+    export_expert(manifest, actor, demos, expert_directory(POINT_REACH_ID, root=tmp_path))
+    with pytest.raises(ValueError, match="does not reproduce the expert"):
+        load_expert_demonstrations(POINT_REACH_ID, num_trajectories=3, seed=0, root=tmp_path, cache_dir=tmp_path / "c")
+
+
+@pytest.mark.skipif(not (FIXTURES / "torchrl_ndi--PointReach-v0").is_dir(), reason="fixture expert not built")
+def test_shipped_fixture_expert_is_far_above_random():
+    manifest = ExpertManifest.read(FIXTURES / "torchrl_ndi--PointReach-v0")
+    actor = load_expert_policy(POINT_REACH_ID, root=FIXTURES)
+    env = make_env(POINT_REACH_ID, seed=999)
+    expert = evaluate_policy(env, actor, num_episodes=5, max_steps=50)
+    random = evaluate_policy(env, lambda td: td.set("action", env.action_spec.rand()), num_episodes=20, max_steps=50)
+    assert expert.returns.min() > random.returns.max()
+    assert expert.mean_return == pytest.approx(manifest.expert_return_mean, abs=4 * manifest.expert_return_std + 1.0)
+    demos = load_expert_demonstrations(POINT_REACH_ID, num_trajectories=4, seed=0, root=FIXTURES)
+    assert torch.unique(demos["trajectory"]).numel() == 4

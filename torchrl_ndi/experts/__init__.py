@@ -1,0 +1,26 @@
+"""Shipped experts and their demonstrations: manifests, checksums, loaders, export."""
+from torchrl_ndi.experts.manifest import ExpertManifest, sha256_of
+from torchrl_ndi.experts.sources import BUILT_IN_EXPERT_SEED, expert_demonstrations
+from torchrl_ndi.experts.store import (
+    EXPERTS_DIR,
+    available_experts,
+    expert_directory,
+    export_expert,
+    load_expert_demonstrations,
+    load_expert_policy,
+    record_trajectories,
+)
+
+__all__ = [
+    "BUILT_IN_EXPERT_SEED",
+    "expert_demonstrations",
+    "EXPERTS_DIR",
+    "ExpertManifest",
+    "available_experts",
+    "expert_directory",
+    "export_expert",
+    "load_expert_demonstrations",
+    "load_expert_policy",
+    "record_trajectories",
+    "sha256_of",
+]
