@@ -33,7 +33,7 @@ from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.density import MADE, EnergyModel, load_density, save_density
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.objectives import DensityNLLLoss, NWJCriticLoss, SlicedScoreMatchingLoss
-from torchrl_ndi.training import Checkpointer, ReplayBufferState, SACUpdater, evaluate_policy, fit_density
+from torchrl_ndi.training import Checkpointer, ReplayBufferState, SACUpdater, evaluate_policy, fit_bc, fit_density
 from torchrl_ndi.transforms import GaussianKernelCritic, LearnedCritic, density_reward_floor, ndi_reward
 
 log = logging.getLogger("ndi_sac")
@@ -100,6 +100,11 @@ def main(cfg: DictConfig) -> float:
     if cfg.reward.critic == "learned":
         mi_loss = NWJCriticLoss(critic)
         optimizers["mi_critic_opt"] = torch.optim.Adam(critic.parameters(), lr=cfg.reward.critic_lr)
+
+    # ---- Optional BC pre-training of the actor (Table 8) -------------------------------------
+    if cfg.bc_pretrain.epochs > 0 and not (cfg.checkpoint.resume and (run_dir / "checkpoint.pt").exists()):
+        fit_bc(actor, demos, epochs=cfg.bc_pretrain.epochs, lr=cfg.bc_pretrain.lr, patience=None,
+               seed=cfg.seed, progress=cfg.progress)
 
     # ---- Replay buffer: raw transitions in, NDI rewards computed at sample time ------------
     replay_buffer = TensorDictReplayBuffer(

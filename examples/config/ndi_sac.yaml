@@ -41,6 +41,10 @@ sac:
   alpha_lr: 3.0e-4
   hidden_sizes: [256, 256]
 
+bc_pretrain:            # Table 8: pre-train the actor with BC before phase 2 (paper: 100 epochs for NDI)
+  epochs: 0             # 0 = off
+  lr: 1.0e-3
+
 eval:
   interval: 2000        # env frames between evaluations
   episodes: 5

@@ -9,6 +9,8 @@ from torchrl.envs.utils import ExplorationType
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SACLoss, SoftUpdate
 
+from torchrl_ndi.agents.standardizer import Standardizer
+
 __all__ = ["make_sac_actor", "make_sac_qvalue", "make_sac_loss"]
 
 
@@ -24,6 +26,7 @@ def make_sac_actor(
     *,
     hidden_sizes: tuple[int, ...] = (256, 256),
     observation_key: str = "observation",
+    observation_standardizer: Standardizer | None = None,
     device: torch.device | str | None = None,
 ) -> ProbabilisticActor:
     """A tanh-Gaussian SAC policy ``observation -> action`` (Haarnoja et al., 2018 defaults).
@@ -39,6 +42,8 @@ def make_sac_actor(
     Keyword Args:
         hidden_sizes: hidden layer widths. Default ``(256, 256)``.
         observation_key: where the policy reads its input. Default ``"observation"``.
+        observation_standardizer: a :class:`~torchrl_ndi.agents.Standardizer` applied to
+            the observation first (BC uses the expert's statistics); ``None`` for none.
         device: device of the parameters.
 
     Examples:
@@ -50,7 +55,9 @@ def make_sac_actor(
         torch.Size([1])
     """
     obs_dim, act_dim = _flat_dim(observation_spec, "observation"), _flat_dim(action_spec, "action")
+    layers = [] if observation_standardizer is None else [observation_standardizer.to(device)]
     net = nn.Sequential(
+        *layers,
         MLP(in_features=obs_dim, out_features=2 * act_dim, num_cells=list(hidden_sizes),
             activation_class=nn.ReLU, device=device),
         NormalParamExtractor(scale_mapping="biased_softplus_1.0", scale_lb=1e-4),

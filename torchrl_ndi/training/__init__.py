@@ -1,7 +1,9 @@
 """Training-loop pieces shared by the examples: density fitting, evaluation, checkpoints."""
+from torchrl_ndi.training.bc_fitting import fit_bc
 from torchrl_ndi.training.checkpoint import Checkpointer, ReplayBufferState
-from torchrl_ndi.training.density_fitting import DensityFitResult, fit_density
+from torchrl_ndi.training.density_fitting import fit_density
 from torchrl_ndi.training.evaluation import EvaluationResult, evaluate_policy
 from torchrl_ndi.training.sac_updater import SACUpdater
+from torchrl_ndi.training.supervised import FitResult, fit_loss_module
 
-__all__ = ["Checkpointer", "ReplayBufferState", "DensityFitResult", "EvaluationResult", "SACUpdater", "evaluate_policy", "fit_density"]
+__all__ = ["Checkpointer", "ReplayBufferState", "FitResult", "fit_loss_module", "EvaluationResult", "SACUpdater", "evaluate_policy", "fit_bc", "fit_density"]

@@ -1,0 +1,69 @@
+"""Behavioural cloning (BC) baseline, top to bottom.
+
+    python examples/bc.py                                   # PointReach, 1 demonstration
+    python examples/bc.py bc.loss_function=mse seed=2
+
+Fits a tanh-Gaussian policy (2 x 256, observations standardised with the demonstrations'
+statistics) to the expert's pairs with TorchRL's BCLoss, stops early on a validation split,
+and evaluates the deterministic policy on the true env reward, as every method here is.
+"""
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+
+import hydra
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+from torchrl.record.loggers import get_logger
+
+from torchrl_ndi.agents import Standardizer, make_sac_actor
+from torchrl_ndi.atomic_io import atomic_torch_save
+from torchrl_ndi.envs import make_env
+from torchrl_ndi.experts import expert_demonstrations
+from torchrl_ndi.training import evaluate_policy, fit_bc
+
+log = logging.getLogger("bc")
+
+
+@hydra.main(config_path="config", config_name="bc", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    device = torch.device(cfg.device)
+    torch.manual_seed(cfg.seed)
+
+    # ---- Demonstrations and the policy ---------------------------------------------------
+    demos = expert_demonstrations(cfg.env.name, num_trajectories=cfg.demonstrations.num_trajectories,
+                                  seed=cfg.seed, path=cfg.demonstrations.path).to(device)
+    env = make_env(cfg.env.name, device=device, seed=cfg.seed + 10_000)
+    standardizer = Standardizer.from_data(demos["observation"]) if cfg.bc.standardize_observations else None
+    actor = make_sac_actor(env.observation_spec["observation"], env.action_spec,
+                           hidden_sizes=tuple(cfg.bc.hidden_sizes), observation_standardizer=standardizer,
+                           device=device)
+
+    # ---- Behavioural cloning with early stopping ---------------------------------------------
+    fit = fit_bc(actor, demos, loss_function=cfg.bc.loss_function, epochs=cfg.bc.epochs,
+                 batch_size=cfg.bc.batch_size, lr=cfg.bc.lr, validation_fraction=cfg.bc.validation_fraction,
+                 patience=cfg.bc.patience, seed=cfg.seed, progress=cfg.progress)
+    log.info("BC stopped after %d epochs (best %d, validation loss %.4f)", len(fit.train_loss), fit.best_epoch,
+             fit.validation_loss[fit.best_epoch] if fit.validation_loss else float("nan"))
+
+    # ---- Deterministic evaluation on the true env reward -----------------------------------
+    result = evaluate_policy(env, actor, num_episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps)
+    log.info("eval return %.2f +- %.2f over %d episodes", result.mean_return, result.std_return, cfg.eval.episodes)
+    if cfg.logger.backend:
+        logger = get_logger(cfg.logger.backend, logger_name=str(run_dir), experiment_name="logs")
+        logger.log_hparams(OmegaConf.to_container(cfg, resolve=True))
+        for epoch, value in enumerate(fit.train_loss):
+            logger.log_scalar("train/loss_bc", value, step=epoch)
+        for epoch, value in enumerate(fit.validation_loss):
+            logger.log_scalar("validation/loss_bc", value, step=epoch)
+        logger.log_scalar("eval/return", result.mean_return, step=len(fit.train_loss))
+    atomic_torch_save({"actor": actor.state_dict(), "eval_return": result.mean_return,
+                       "epochs": len(fit.train_loss)}, run_dir / "final_policy.pt")
+    return result.mean_return
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,58 @@
+import pytest
+import torch
+from scipy import stats
+
+from torchrl_ndi.agents import Standardizer, make_sac_actor
+from torchrl_ndi.envs import POINT_REACH_ID, make_env
+from torchrl_ndi.experts import expert_demonstrations
+from torchrl_ndi.training import evaluate_policy, fit_bc
+
+
+def _actor(demos, env, standardize=True):
+    std = Standardizer.from_data(demos["observation"]) if standardize else None
+    return make_sac_actor(env.observation_spec["observation"], env.action_spec, hidden_sizes=(64, 64),
+                          observation_standardizer=std)
+
+
+@pytest.mark.parametrize("loss_function", [None, "mse"])
+def test_bc_from_one_demonstration_beats_random(loss_function):
+    env = make_env(POINT_REACH_ID, seed=77)
+    bc_returns = []
+    for seed in range(3):
+        torch.manual_seed(seed)
+        demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=1, seed=seed)
+        actor = _actor(demos, env)
+        fit_bc(actor, demos, loss_function=loss_function, epochs=300, patience=30, seed=seed, progress=False)
+        bc_returns.append(evaluate_policy(env, actor, num_episodes=5, max_steps=50).mean_return)
+    random = evaluate_policy(env, lambda td: td.set("action", env.action_spec.rand()), num_episodes=20, max_steps=50)
+    print("BC returns", bc_returns, "random mean", random.mean_return)
+    assert min(bc_returns) > random.returns.max(), (bc_returns, random.returns)
+    assert stats.ttest_ind(bc_returns, random.returns.tolist(), equal_var=False, alternative="greater").pvalue < 0.05
+
+
+def test_bc_early_stopping_and_gradients_only_to_actor():
+    env = make_env(POINT_REACH_ID)
+    demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=2, seed=0)
+    actor = _actor(demos, env)
+    std_before = actor.module[0].module[0].loc.clone()
+    result = fit_bc(actor, demos, epochs=2000, patience=3, lr=1e-2, seed=0, progress=False)
+    assert result.stopped_early and len(result.train_loss) < 2000
+    assert result.validation_loss[result.best_epoch] == min(result.validation_loss)
+    # the standardisation statistics are buffers, not trained
+    assert torch.equal(actor.module[0].module[0].loc, std_before)
+
+
+def test_standardizer_and_bc_bad_input():
+    x = torch.randn(100, 3) * torch.tensor([1.0, 10.0, 0.0]) + 5
+    s = Standardizer.from_data(x)
+    z = s(x)
+    torch.testing.assert_close(z[:, :2].mean(0), torch.zeros(2), atol=1e-5, rtol=0)
+    assert torch.isfinite(z).all()  # the constant feature hits the scale floor, not a division by 0
+    with pytest.raises(ValueError, match="N >= 2"):
+        Standardizer.from_data(torch.randn(1, 3))
+    env = make_env(POINT_REACH_ID)
+    demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=1, seed=0)
+    with pytest.raises(ValueError, match="empty"):
+        fit_bc(_actor(demos, env), demos[:0], epochs=1, progress=False)
+    with pytest.raises(ValueError, match="patience"):
+        fit_bc(_actor(demos, env), demos, epochs=1, patience=0, progress=False)
