@@ -33,7 +33,17 @@ from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.density import MADE, EnergyModel, load_density, save_density
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.objectives import DensityNLLLoss, NWJCriticLoss, SlicedScoreMatchingLoss
-from torchrl_ndi.training import Checkpointer, ReplayBufferState, SACUpdater, evaluate_policy, fit_bc, fit_density
+from torchrl_ndi.training import (
+    BestPolicyEvaluator,
+    Checkpointer,
+    ReplayBufferState,
+    SACUpdater,
+    UpdateSchedule,
+    evaluate_policy,
+    fit_bc,
+    fit_density,
+    is_due,
+)
 from torchrl_ndi.transforms import GaussianKernelCritic, LearnedCritic, density_reward_floor, ndi_reward
 
 log = logging.getLogger("ndi_sac")
@@ -113,78 +123,65 @@ def main(cfg: DictConfig) -> float:
         transform=reward_transform,
     )
 
-    # ---- Resume --------------------------------------------------------------------------------
+    # ---- Evaluation with the paper's model selection, and resuming ---------------------------
+    evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps,
+                                    path=run_dir / "best_policy.pt", select_by="imitation",
+                                    imitation_reward=reward_transform)
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
-    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "critic": critic, **optimizers}
-    frames, best_imitation = 0, -float("inf")
+    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "critic": critic,
+                "evaluator": evaluator, **optimizers}
+    frames = 0
     if cfg.checkpoint.resume and checkpointer.exists():
-        counters = checkpointer.restore(stateful)
-        frames, best_imitation = int(counters["frames"]), float(counters["best_imitation"])
+        frames = int(checkpointer.restore(stateful)["frames"])
         train_env.set_seed(cfg.seed + frames)
         log.info("resumed from %s at %d frames", checkpointer.path, frames)
-
     logger = None
     if cfg.logger.backend:
-        logger = get_logger(cfg.logger.backend, logger_name=str(run_dir), experiment_name="logs",
-                            **({"project": "torchrl-ndi"} if cfg.logger.backend == "wandb" else {}))
+        logger = get_logger(cfg.logger.backend, logger_name=str(run_dir), experiment_name="logs")
         logger.log_hparams(OmegaConf.to_container(cfg, resolve=True))
 
-    remaining = cfg.sac.total_frames - frames
-    if remaining > 0:
-        collector = Collector(
-            train_env, actor, frames_per_batch=cfg.sac.frames_per_batch, total_frames=remaining,
-            init_random_frames=max(0, cfg.sac.init_random_frames - frames), device=device,
-            auto_register_policy_transforms=False,
-        )
-    else:
-        collector = []
-    bar = tqdm(total=cfg.sac.total_frames, initial=frames, desc="NDI-SAC", disable=not cfg.progress)
-    updates_owed, start, start_frames = 0.0, time.perf_counter(), frames
+    total = cfg.sac.total_frames
+    collector = Collector(
+        train_env, actor, frames_per_batch=cfg.sac.frames_per_batch, total_frames=total - frames,
+        init_random_frames=max(0, cfg.sac.init_random_frames - frames), device=device,
+        auto_register_policy_transforms=False,
+    ) if frames < total else []
+    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
+    bar = tqdm(total=total, initial=frames, desc="NDI-SAC", disable=not cfg.progress)
+    start, start_frames = time.perf_counter(), frames
 
     # ---- Phase 2: SAC on the NDI reward ----------------------------------------------------------
     for data in collector:
         replay_buffer.extend(data.reshape(-1))
         frames += data.numel()
         bar.update(data.numel())
-        metrics, sac_metrics = {}, None
-        if frames >= cfg.sac.init_random_frames:
-            updates_owed += data.numel() * cfg.sac.utd_ratio
-            while updates_owed >= 1:
-                updates_owed -= 1
-                batch = replay_buffer.sample()
-                sac_metrics = sac.step(batch)
-                if cfg.reward.critic == "learned":
-                    mi_td = mi_loss(batch)
-                    optimizers["mi_critic_opt"].zero_grad(); mi_td["loss_critic"].backward()
-                    optimizers["mi_critic_opt"].step()
-                    metrics["train/mi_estimate"] = mi_td["mi_estimate"].item()
-            if sac_metrics is not None:
-                metrics.update({f"train/{k}": v.item() for k, v in sac_metrics.items()})
-                metrics["train/ndi_reward"] = batch["next", "reward"].mean().item()
+        metrics = {}
+        for _ in range(schedule.updates(frames=frames, new_frames=data.numel())):
+            batch = replay_buffer.sample()  # the NDI reward is computed here, on the sampled batch
+            metrics.update({f"train/{k}": v for k, v in sac.step(batch).items()})
+            if cfg.reward.critic == "learned":
+                mi_td = mi_loss(batch)
+                optimizers["mi_critic_opt"].zero_grad()
+                mi_td["loss_critic"].backward()
+                optimizers["mi_critic_opt"].step()
+                metrics["train/mi_estimate"] = mi_td["mi_estimate"]
+            metrics["train/ndi_reward"] = batch["next", "reward"].mean()
 
-        # Deterministic evaluation on the true env reward; keep the best imitator.
-        if frames % cfg.eval.interval < data.numel() or frames >= cfg.sac.total_frames:
-            result = evaluate_policy(eval_env, actor, num_episodes=cfg.eval.episodes,
-                                     max_steps=cfg.env.max_episode_steps, imitation_reward=reward_transform)
-            imitation = result.imitation_returns.mean().item()
-            metrics.update({"eval/return": result.mean_return, "eval/return_std": result.std_return,
-                            "eval/imitation_return": imitation, "eval/episode_length": result.lengths.float().mean().item()})
-            if imitation > best_imitation:
-                best_imitation = imitation
-                atomic_torch_save({"actor": actor.state_dict(), "frames": frames, "eval_return": result.mean_return,
-                                   "imitation_return": imitation}, run_dir / "best_policy.pt")
-            bar.set_postfix(ret=f"{result.mean_return:.1f}", imit=f"{imitation:.1f}")
-            log.info("frames %d: eval return %.2f +- %.2f, imitation return %.2f",
-                     frames, result.mean_return, result.std_return, imitation)
+        if is_due(frames, cfg.eval.interval, data.numel(), total):
+            result, eval_metrics = evaluator.evaluate(frames)
+            metrics.update(eval_metrics)
+            bar.set_postfix(ret=f"{result.mean_return:.1f}", imit=f"{eval_metrics['eval/imitation_return']:.1f}")
+            log.info("frames %d: eval return %.2f +- %.2f, imitation return %.2f", frames, result.mean_return,
+                     result.std_return, eval_metrics["eval/imitation_return"])
         if logger is not None:
+            metrics["train/fps"] = (frames - start_frames) / (time.perf_counter() - start)
             for name, value in metrics.items():
-                logger.log_scalar(name, value, step=frames)
-            logger.log_scalar("train/fps", (frames - start_frames) / (time.perf_counter() - start), step=frames)
-        if frames % cfg.checkpoint.interval < data.numel() or frames >= cfg.sac.total_frames:
-            checkpointer.save(stateful, frames=frames, best_imitation=best_imitation)
+                logger.log_scalar(name, float(value), step=frames)
+        if is_due(frames, cfg.checkpoint.interval, data.numel(), total):
+            checkpointer.save(stateful, frames=frames)
         collector.update_policy_weights_()
     bar.close()
-    if remaining > 0:
+    if collector:
         collector.shutdown()
 
     final = evaluate_policy(eval_env, actor, num_episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps)

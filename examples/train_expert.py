@@ -21,9 +21,15 @@ from torchrl.record.loggers import get_logger
 from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
-from torchrl_ndi.atomic_io import atomic_torch_save
 from torchrl_ndi.envs import make_env
-from torchrl_ndi.training import Checkpointer, ReplayBufferState, SACUpdater, evaluate_policy
+from torchrl_ndi.training import (
+    BestPolicyEvaluator,
+    Checkpointer,
+    ReplayBufferState,
+    SACUpdater,
+    UpdateSchedule,
+    is_due,
+)
 
 log = logging.getLogger("train_expert")
 
@@ -49,13 +55,15 @@ def main(cfg: DictConfig) -> float:
     replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.sac.buffer_size, device=device),
                                            batch_size=cfg.sac.batch_size)
 
-    # ---- Resume ---------------------------------------------------------------------------
+    # ---- Evaluation (the best true return is kept), and resuming ------------------------------
+    evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps,
+                                    path=run_dir / "best_policy.pt", select_by="return")
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
-    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), **sac.optimizers()}
-    frames, best_return = 0, -float("inf")
+    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "evaluator": evaluator,
+                **sac.optimizers()}
+    frames = 0
     if cfg.checkpoint.resume and checkpointer.exists():
-        counters = checkpointer.restore(stateful)
-        frames, best_return = int(counters["frames"]), float(counters["best_return"])
+        frames = int(checkpointer.restore(stateful)["frames"])
         train_env.set_seed(cfg.seed + frames)
         log.info("resumed from %s at %d frames", checkpointer.path, frames)
     logger = None
@@ -63,49 +71,40 @@ def main(cfg: DictConfig) -> float:
         logger = get_logger(cfg.logger.backend, logger_name=str(run_dir), experiment_name="logs")
         logger.log_hparams(OmegaConf.to_container(cfg, resolve=True))
 
-    remaining = cfg.sac.total_frames - frames
+    total = cfg.sac.total_frames
     collector = Collector(
-        train_env, actor, frames_per_batch=cfg.sac.frames_per_batch, total_frames=remaining,
+        train_env, actor, frames_per_batch=cfg.sac.frames_per_batch, total_frames=total - frames,
         init_random_frames=max(0, cfg.sac.init_random_frames - frames), device=device,
         auto_register_policy_transforms=False,
-    ) if remaining > 0 else []
-    bar = tqdm(total=cfg.sac.total_frames, initial=frames, desc=f"SAC {cfg.env.name}", disable=not cfg.progress)
-    updates_owed, start, start_frames = 0.0, time.perf_counter(), frames
+    ) if frames < total else []
+    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
+    bar = tqdm(total=total, initial=frames, desc=f"SAC {cfg.env.name}", disable=not cfg.progress)
+    start, start_frames = time.perf_counter(), frames
 
     # ---- SAC on the env reward ------------------------------------------------------------
     for data in collector:
         replay_buffer.extend(data.reshape(-1))
         frames += data.numel()
         bar.update(data.numel())
-        metrics, sac_metrics = {}, None
-        if frames >= cfg.sac.init_random_frames:
-            updates_owed += data.numel() * cfg.sac.utd_ratio
-            while updates_owed >= 1:
-                updates_owed -= 1
-                sac_metrics = sac.step(replay_buffer.sample())
-            if sac_metrics is not None:
-                metrics.update({f"train/{k}": v.item() for k, v in sac_metrics.items()})
-        if frames % cfg.eval.interval < data.numel() or frames >= cfg.sac.total_frames:
-            result = evaluate_policy(eval_env, actor, num_episodes=cfg.eval.episodes,
-                                     max_steps=cfg.env.max_episode_steps)
-            metrics.update({"eval/return": result.mean_return, "eval/return_std": result.std_return})
-            if result.mean_return > best_return:
-                best_return = result.mean_return
-                atomic_torch_save({"actor": actor.state_dict(), "frames": frames, "eval_return": best_return,
-                                   "env_id": cfg.env.name, "hidden_sizes": list(hidden)}, run_dir / "best_policy.pt")
-            bar.set_postfix(ret=f"{result.mean_return:.0f}", best=f"{best_return:.0f}")
+        metrics = {}
+        for _ in range(schedule.updates(frames=frames, new_frames=data.numel())):
+            metrics.update({f"train/{k}": v for k, v in sac.step(replay_buffer.sample()).items()})
+        if is_due(frames, cfg.eval.interval, data.numel(), total):
+            result, eval_metrics = evaluator.evaluate(frames)
+            metrics.update(eval_metrics)
+            bar.set_postfix(ret=f"{result.mean_return:.0f}", best=f"{evaluator.best:.0f}")
             log.info("frames %d: eval return %.1f +- %.1f (best %.1f), %.1f fps", frames, result.mean_return,
-                     result.std_return, best_return, (frames - start_frames) / (time.perf_counter() - start))
+                     result.std_return, evaluator.best, (frames - start_frames) / (time.perf_counter() - start))
         if logger is not None:
             for name, value in metrics.items():
-                logger.log_scalar(name, value, step=frames)
-        if frames % cfg.checkpoint.interval < data.numel() or frames >= cfg.sac.total_frames:
-            checkpointer.save(stateful, frames=frames, best_return=best_return)
+                logger.log_scalar(name, float(value), step=frames)
+        if is_due(frames, cfg.checkpoint.interval, data.numel(), total):
+            checkpointer.save(stateful, frames=frames)
         collector.update_policy_weights_()
     bar.close()
-    if remaining > 0:
+    if collector:
         collector.shutdown()
-    return best_return
+    return evaluator.best
 
 
 if __name__ == "__main__":

@@ -3,7 +3,8 @@ from torchrl_ndi.training.bc_fitting import fit_bc
 from torchrl_ndi.training.checkpoint import Checkpointer, ReplayBufferState
 from torchrl_ndi.training.density_fitting import fit_density
 from torchrl_ndi.training.evaluation import EvaluationResult, evaluate_policy
+from torchrl_ndi.training.loop import BestPolicyEvaluator, UpdateSchedule, is_due
 from torchrl_ndi.training.sac_updater import SACUpdater
 from torchrl_ndi.training.supervised import FitResult, fit_loss_module
 
-__all__ = ["Checkpointer", "ReplayBufferState", "FitResult", "fit_loss_module", "EvaluationResult", "SACUpdater", "evaluate_policy", "fit_bc", "fit_density"]
+__all__ = ["BestPolicyEvaluator", "UpdateSchedule", "is_due", "Checkpointer", "ReplayBufferState", "FitResult", "fit_loss_module", "EvaluationResult", "SACUpdater", "evaluate_policy", "fit_bc", "fit_density"]
