@@ -1,5 +1,7 @@
-"""Loss modules: density fitting (phase 1) and the learned MI critic."""
+"""Loss modules: density fitting (phase 1), the learned MI critic, and the baselines' losses."""
 from torchrl_ndi.objectives.density_nll import DensityNLLLoss
+from torchrl_ndi.objectives.gail import GAILDiscriminatorLoss
+from torchrl_ndi.objectives.red import REDPredictorLoss
 from torchrl_ndi.objectives.nwj_critic import NWJCriticLoss
 from torchrl_ndi.objectives.score_matching import (
     ProjectionDistribution,
@@ -7,4 +9,4 @@ from torchrl_ndi.objectives.score_matching import (
     SlicedScoreMatchingLoss,
 )
 
-__all__ = ["DensityNLLLoss", "NWJCriticLoss", "SlicedScoreMatchingLoss", "ScoreMatchingVariant", "ProjectionDistribution"]
+__all__ = ["DensityNLLLoss", "GAILDiscriminatorLoss", "REDPredictorLoss", "NWJCriticLoss", "SlicedScoreMatchingLoss", "ScoreMatchingVariant", "ProjectionDistribution"]

@@ -35,7 +35,10 @@ class DensityNLLLoss(StateActionLoss):
     out_keys = ["loss_density"]
 
     def __init__(self, density: DensityModel) -> None:
-        super().__init__(density)
+        super().__init__()
+        if not isinstance(density, DensityModel):
+            raise TypeError(f"density must be a DensityModel, got {type(density).__name__}.")
+        self.density = density
         if not density.is_normalized:
             raise ValueError(
                 f"{type(density).__name__} has no normalised log-density, so its likelihood cannot be "

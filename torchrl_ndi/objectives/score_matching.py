@@ -71,7 +71,10 @@ class SlicedScoreMatchingLoss(StateActionLoss):
         projection: ProjectionDistribution | str = ProjectionDistribution.GAUSSIAN,
         num_projections: int = 1,
     ) -> None:
-        super().__init__(density)
+        super().__init__()
+        if not isinstance(density, DensityModel):
+            raise TypeError(f"density must be a DensityModel, got {type(density).__name__}.")
+        self.density = density
         try:
             self.variant = ScoreMatchingVariant(variant)
             self.projection = ProjectionDistribution(projection)

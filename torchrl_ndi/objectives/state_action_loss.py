@@ -1,4 +1,4 @@
-"""The base of the phase-1 density losses: a loss over expert ``(observation, action)`` pairs."""
+"""The base of the losses over expert ``(observation, action)`` pairs (density, RED)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -8,17 +8,12 @@ from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
-from torchrl_ndi.density.base import DensityModel
 
 __all__ = ["StateActionLoss"]
 
 
 class StateActionLoss(LossModule):
-    """A TorchRL loss that reads expert pairs at configurable keys and holds ``.density``.
-
-    Args:
-        density: the :class:`~torchrl_ndi.density.DensityModel` being fitted.
-    """
+    """A TorchRL loss that reads ``(observation, action)`` pairs at configurable keys."""
 
     @dataclass
     class _AcceptedKeys:
@@ -33,12 +28,6 @@ class StateActionLoss(LossModule):
         action: NestedKey = "action"
 
     default_keys = _AcceptedKeys
-
-    def __init__(self, density: DensityModel) -> None:
-        super().__init__()
-        if not isinstance(density, DensityModel):
-            raise TypeError(f"density must be a DensityModel, got {type(density).__name__}.")
-        self.density = density
 
     @property
     def in_keys(self):

@@ -5,6 +5,7 @@ from torchrl_ndi.training.density_fitting import fit_density
 from torchrl_ndi.training.evaluation import EvaluationResult, evaluate_policy
 from torchrl_ndi.training.loop import BestPolicyEvaluator, UpdateSchedule, is_due
 from torchrl_ndi.training.sac_updater import SACUpdater
-from torchrl_ndi.training.supervised import FitResult, fit_loss_module
+from torchrl_ndi.training.saturation import SaturationStopper
+from torchrl_ndi.training.supervised import FitResult, fit_loss_module, split_data
 
-__all__ = ["BestPolicyEvaluator", "UpdateSchedule", "is_due", "Checkpointer", "ReplayBufferState", "FitResult", "fit_loss_module", "EvaluationResult", "SACUpdater", "evaluate_policy", "fit_bc", "fit_density"]
+__all__ = ["BestPolicyEvaluator", "UpdateSchedule", "is_due", "Checkpointer", "ReplayBufferState", "FitResult", "fit_loss_module", "split_data", "EvaluationResult", "SACUpdater", "SaturationStopper", "evaluate_policy", "fit_bc", "fit_density"]

@@ -1,14 +1,20 @@
-"""TorchRL transforms that compute NDI's reward: density reward, MI reward, absorbing states."""
+"""TorchRL reward transforms: NDI's density and MI rewards, absorbing states, the baselines' rewards."""
 from torchrl_ndi.transforms.absorbing import AbsorbingStateReward
 from torchrl_ndi.transforms.critics import GaussianKernelCritic, LearnedCritic, MICritic
 from torchrl_ndi.transforms.density_reward import DensityReward
+from torchrl_ndi.transforms.discriminator_reward import DiscriminatorReward, DiscriminatorRewardForm
 from torchrl_ndi.transforms.mi_reward import MIReward, mi_reward_terms
 from torchrl_ndi.transforms.ndi_reward import density_reward_floor, ndi_reward
+from torchrl_ndi.transforms.support_reward import SupportReward, median_sigma
 from torchrl_ndi.transforms.reward_term import RewardMode, RewardTermTransform
 
 __all__ = [
     "AbsorbingStateReward",
     "DensityReward",
+    "DiscriminatorReward",
+    "DiscriminatorRewardForm",
+    "SupportReward",
+    "median_sigma",
     "GaussianKernelCritic",
     "LearnedCritic",
     "MICritic",

@@ -1,0 +1,59 @@
+# Random Expert Distillation with SAC (Wang et al. 2019; the paper's baseline, appendix B).
+env:
+  name: torchrl_ndi/PointReach-v0
+  max_episode_steps: 50
+
+demonstrations:
+  path: null
+  num_trajectories: 1
+
+red:
+  hidden_sizes: [256, 256]
+  embedding_dim: 32          # output size of the random target and the predictor
+  epochs: 200                # predictor fit on the expert pairs (phase 1, like NDI's density)
+  batch_size: 256
+  lr: 1.0e-3
+  validation_fraction: 0.1
+  sigma: null                # null = median heuristic: 1 / median expert error
+  absorbing_states: true     # falls are worth the reward's lower bound (0) forever
+
+sac:
+  total_frames: 20000
+  init_random_frames: 1000
+  frames_per_batch: 50
+  utd_ratio: 1.0
+  batch_size: 256
+  buffer_size: 1000000
+  gamma: 0.99
+  tau: 0.005
+  actor_lr: 3.0e-4
+  critic_lr: 3.0e-4
+  alpha_lr: 3.0e-4
+  hidden_sizes: [256, 256]
+
+bc_pretrain:
+  epochs: 0                  # Table 8: 100 for RED
+  lr: 1.0e-3
+
+eval:
+  interval: 2000
+  episodes: 5
+
+logger:
+  backend: csv
+  exp_name: red_sac
+  log_dir: runs
+
+checkpoint:
+  interval: 5000
+  resume: true
+
+seed: 0
+device: cpu
+progress: true
+
+hydra:
+  run:
+    dir: ${logger.log_dir}/${logger.exp_name}/${env.name}/seed${seed}
+  job:
+    chdir: false

@@ -1,0 +1,173 @@
+"""Random Expert Distillation (RED) with SAC, top to bottom: ndi_sac.py with another reward.
+
+Wang, Ciliberto, Amadori, Demiris, "Random Expert Distillation", ICML 2019.
+
+    python examples/red_sac.py                                    # PointReach, 1 demonstration
+    python examples/red_sac.py red.sigma=100 bc_pretrain.epochs=100 seed=1
+
+Phase 1 fits a predictor to a frozen random network on the expert's pairs (in place of
+NDI's density); phase 2 runs SAC on exp(-sigma ||f_hat - f||^2), computed by a
+replay-buffer transform at sample time.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+import hydra
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+from torchrl.collectors import Collector
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs import Compose
+from torchrl.record.loggers import get_logger
+from tqdm.auto import tqdm
+
+from torchrl_ndi.agents import StateActionMLP, make_sac_actor, make_sac_loss, make_sac_qvalue
+from torchrl_ndi.atomic_io import atomic_torch_save
+from torchrl_ndi.experts import expert_demonstrations
+from torchrl_ndi.envs import make_env
+from torchrl_ndi.objectives import REDPredictorLoss
+from torchrl_ndi.training import (
+    BestPolicyEvaluator,
+    Checkpointer,
+    ReplayBufferState,
+    SACUpdater,
+    UpdateSchedule,
+    evaluate_policy,
+    fit_bc,
+    fit_loss_module,
+    is_due,
+    split_data,
+)
+from torchrl_ndi.transforms import AbsorbingStateReward, SupportReward, median_sigma
+
+log = logging.getLogger("red_sac")
+
+
+@hydra.main(config_path="config", config_name="red_sac", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    device = torch.device(cfg.device)
+    torch.manual_seed(cfg.seed)
+
+    # ---- Expert demonstrations, sub-sampled by seed as in the paper's protocol -------------
+    demos = expert_demonstrations(
+        cfg.env.name, num_trajectories=cfg.demonstrations.num_trajectories,
+        seed=cfg.seed, path=cfg.demonstrations.path,
+    ).to(device)
+    obs_dim, act_dim = demos["observation"].shape[-1], demos["action"].shape[-1]
+
+    # ---- Phase 1: fit the predictor to the frozen random target on expert pairs ------------
+    hidden = tuple(cfg.red.hidden_sizes)
+    target = StateActionMLP(obs_dim, act_dim, out_features=cfg.red.embedding_dim, hidden_sizes=hidden).to(device)
+    predictor = StateActionMLP(obs_dim, act_dim, out_features=cfg.red.embedding_dim, hidden_sizes=hidden).to(device)
+    for net in (target, predictor):
+        net.fit_standardization(demos["observation"], demos["action"])
+    red_loss = REDPredictorLoss(predictor, target)
+    pairs = demos.select("observation", "action")
+    train, val = split_data(pairs, cfg.red.validation_fraction, torch.Generator().manual_seed(cfg.seed))
+    fit_loss_module(red_loss, train, val, parameters=predictor.parameters(), state_module=predictor,
+                    epochs=cfg.red.epochs, batch_size=cfg.red.batch_size, lr=cfg.red.lr, seed=cfg.seed,
+                    progress=cfg.progress, desc="fit RED predictor")
+
+    # ---- The RED reward exp(-sigma ||f_hat - f||^2) (in place of NDI's density reward) ----------
+    sigma = cfg.red.sigma or median_sigma(predictor, target, demos["observation"], demos["action"])
+    support = SupportReward(predictor, target, sigma=sigma)
+    parts = [support]
+    if cfg.red.absorbing_states:
+        parts.append(AbsorbingStateReward(support.min_reward, gamma=cfg.sac.gamma))
+    reward_transform = Compose(*parts)
+    log.info("RED sigma %.4g", sigma)
+
+    # ---- Environments, SAC agent and its loss ------------------------------------------------
+    train_env = make_env(cfg.env.name, device=device, seed=cfg.seed)
+    eval_env = make_env(cfg.env.name, device=device, seed=cfg.seed + 10_000)
+    obs_spec, action_spec = train_env.observation_spec["observation"], train_env.action_spec
+    actor = make_sac_actor(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes), device=device)
+    qvalue = make_sac_qvalue(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes), device=device)
+    loss, target_updater = make_sac_loss(actor, qvalue, gamma=cfg.sac.gamma, tau=cfg.sac.tau,
+                                         action_spec=action_spec)
+    sac = SACUpdater(loss, target_updater, actor_lr=cfg.sac.actor_lr, critic_lr=cfg.sac.critic_lr,
+                     alpha_lr=cfg.sac.alpha_lr)
+    optimizers = sac.optimizers()
+
+    # ---- Optional BC pre-training of the actor (Table 8) -------------------------------------
+    if cfg.bc_pretrain.epochs > 0 and not (cfg.checkpoint.resume and (run_dir / "checkpoint.pt").exists()):
+        fit_bc(actor, demos, epochs=cfg.bc_pretrain.epochs, lr=cfg.bc_pretrain.lr, patience=None,
+               seed=cfg.seed, progress=cfg.progress)
+
+    # ---- Replay buffer: raw transitions in, NDI rewards computed at sample time ------------
+    replay_buffer = TensorDictReplayBuffer(
+        storage=LazyTensorStorage(cfg.sac.buffer_size, device=device),
+        batch_size=cfg.sac.batch_size,
+        transform=reward_transform,
+    )
+
+    # ---- Evaluation with the paper's model selection, and resuming ---------------------------
+    evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps,
+                                    path=run_dir / "best_policy.pt", select_by="imitation",
+                                    imitation_reward=reward_transform)  # RED: the highest support reward
+    checkpointer = Checkpointer(run_dir / "checkpoint.pt")
+    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "predictor": predictor,
+                "evaluator": evaluator, **optimizers}
+    frames = 0
+    if cfg.checkpoint.resume and checkpointer.exists():
+        frames = int(checkpointer.restore(stateful)["frames"])
+        train_env.set_seed(cfg.seed + frames)
+        log.info("resumed from %s at %d frames", checkpointer.path, frames)
+    logger = None
+    if cfg.logger.backend:
+        logger = get_logger(cfg.logger.backend, logger_name=str(run_dir), experiment_name="logs")
+        logger.log_hparams(OmegaConf.to_container(cfg, resolve=True))
+
+    total = cfg.sac.total_frames
+    collector = Collector(
+        train_env, actor, frames_per_batch=cfg.sac.frames_per_batch, total_frames=total - frames,
+        init_random_frames=max(0, cfg.sac.init_random_frames - frames), device=device,
+        auto_register_policy_transforms=False,
+    ) if frames < total else []
+    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
+    bar = tqdm(total=total, initial=frames, desc="RED-SAC", disable=not cfg.progress)
+    start, start_frames = time.perf_counter(), frames
+
+    # ---- Phase 2: SAC on the RED reward ----------------------------------------------------------
+    for data in collector:
+        replay_buffer.extend(data.reshape(-1))
+        frames += data.numel()
+        bar.update(data.numel())
+        metrics = {}
+        for _ in range(schedule.updates(frames=frames, new_frames=data.numel())):
+            batch = replay_buffer.sample()  # the RED reward is computed here, on the sampled batch
+            metrics.update({f"train/{k}": v for k, v in sac.step(batch).items()})
+            metrics["train/red_reward"] = batch["next", "reward"].mean()
+
+        if is_due(frames, cfg.eval.interval, data.numel(), total):
+            result, eval_metrics = evaluator.evaluate(frames)
+            metrics.update(eval_metrics)
+            bar.set_postfix(ret=f"{result.mean_return:.1f}", imit=f"{eval_metrics['eval/imitation_return']:.1f}")
+            log.info("frames %d: eval return %.2f +- %.2f, imitation return %.2f", frames, result.mean_return,
+                     result.std_return, eval_metrics["eval/imitation_return"])
+        if logger is not None:
+            metrics["train/fps"] = (frames - start_frames) / (time.perf_counter() - start)
+            for name, value in metrics.items():
+                logger.log_scalar(name, float(value), step=frames)
+        if is_due(frames, cfg.checkpoint.interval, data.numel(), total):
+            checkpointer.save(stateful, frames=frames)
+        collector.update_policy_weights_()
+    bar.close()
+    if collector:
+        collector.shutdown()
+
+    final = evaluate_policy(eval_env, actor, num_episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps)
+    log.info("final eval return %.2f +- %.2f over %d episodes", final.mean_return, final.std_return,
+             cfg.eval.episodes)
+    atomic_torch_save({"actor": actor.state_dict(), "frames": frames, "eval_return": final.mean_return},
+                      run_dir / "final_policy.pt")
+    return final.mean_return
+
+
+if __name__ == "__main__":
+    main()

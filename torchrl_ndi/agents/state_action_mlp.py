@@ -1,0 +1,74 @@
+"""An MLP on standardised, concatenated ``(observation, action)``: GAIL's discriminator, RED's networks."""
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from torchrl_ndi.density.base import check_hidden_sizes
+
+__all__ = ["StateActionMLP"]
+
+
+class StateActionMLP(nn.Module):
+    """``MLP(standardise(cat(observation, action))) -> [..., out_features]``.
+
+    The baselines' networks (Kim et al., NeurIPS 2021, appendix B: two layers of 256):
+    the GAIL discriminator (``out_features=1``, a logit) and RED's random target and
+    trained predictor (``out_features = k``).
+
+    Args:
+        observation_dim: size of the observation.
+        action_dim: size of the action.
+
+    Keyword Args:
+        out_features: output size. Default ``1``.
+        hidden_sizes: hidden widths. Default ``(256, 256)``.
+        activation: activation class. Default ``nn.ReLU``.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_ndi.agents import StateActionMLP
+        >>> d = StateActionMLP(3, 2, hidden_sizes=(16,))
+        >>> d(torch.randn(4, 3), torch.randn(4, 2)).shape
+        torch.Size([4, 1])
+    """
+
+    def __init__(
+        self,
+        observation_dim: int,
+        action_dim: int,
+        *,
+        out_features: int = 1,
+        hidden_sizes: tuple[int, ...] = (256, 256),
+        activation: type[nn.Module] = nn.ReLU,
+    ) -> None:
+        super().__init__()
+        self.observation_dim, self.action_dim = int(observation_dim), int(action_dim)
+        self.out_features = int(out_features)
+        layers: list[nn.Module] = []
+        prev = self.observation_dim + self.action_dim
+        for h in check_hidden_sizes(hidden_sizes):
+            layers += [nn.Linear(prev, h), activation()]
+            prev = h
+        layers.append(nn.Linear(prev, self.out_features))
+        self.net = nn.Sequential(*layers)
+        self.register_buffer("loc", torch.zeros(self.observation_dim + self.action_dim))
+        self.register_buffer("scale", torch.ones(self.observation_dim + self.action_dim))
+
+    @torch.no_grad()
+    def fit_standardization(self, observation: torch.Tensor, action: torch.Tensor, *, min_scale: float = 1e-3) -> None:
+        """Standardise inputs with the mean and std of the given (expert) pairs."""
+        x = self._concat(observation, action)
+        self.loc.copy_(x.mean(0))
+        self.scale.copy_(x.std(0).clamp_min(min_scale))
+
+    def _concat(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        if observation.shape[-1] != self.observation_dim or action.shape[-1] != self.action_dim:
+            raise ValueError(
+                f"{type(self).__name__} expects observations of size {self.observation_dim} and actions of "
+                f"size {self.action_dim}, got shapes {tuple(observation.shape)} and {tuple(action.shape)}."
+            )
+        return torch.cat([observation, action], dim=-1)
+
+    def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
+        return self.net((self._concat(observation, action) - self.loc) / self.scale)
