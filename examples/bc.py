@@ -16,13 +16,12 @@ import hydra
 import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
-from torchrl.record.loggers import get_logger
 
 from torchrl_ndi.agents import Standardizer, make_sac_actor
 from torchrl_ndi.atomic_io import atomic_torch_save
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
-from torchrl_ndi.training import evaluate_policy, fit_bc
+from torchrl_ndi.training import evaluate_policy, fit_bc, make_run_logger
 
 log = logging.getLogger("bc")
 
@@ -52,9 +51,8 @@ def main(cfg: DictConfig) -> float:
     # ---- Deterministic evaluation on the true env reward -----------------------------------
     result = evaluate_policy(env, actor, num_episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps)
     log.info("eval return %.2f +- %.2f over %d episodes", result.mean_return, result.std_return, cfg.eval.episodes)
-    if cfg.logger.backend:
-        logger = get_logger(cfg.logger.backend, logger_name=str(run_dir), experiment_name="logs")
-        logger.log_hparams(OmegaConf.to_container(cfg, resolve=True))
+    logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True))
+    if logger is not None:
         for epoch, value in enumerate(fit.train_loss):
             logger.log_scalar("train/loss_bc", value, step=epoch)
         for epoch, value in enumerate(fit.validation_loss):

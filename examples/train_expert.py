@@ -15,9 +15,7 @@ import hydra
 import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
-from torchrl.collectors import Collector
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.record.loggers import get_logger
 from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
@@ -29,6 +27,9 @@ from torchrl_ndi.training import (
     SACUpdater,
     UpdateSchedule,
     is_due,
+    make_collector,
+    make_run_logger,
+    resume_frames,
 )
 
 log = logging.getLogger("train_expert")
@@ -61,22 +62,13 @@ def main(cfg: DictConfig) -> float:
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
     stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "evaluator": evaluator,
                 **sac.optimizers()}
-    frames = 0
-    if cfg.checkpoint.resume and checkpointer.exists():
-        frames = int(checkpointer.restore(stateful)["frames"])
-        train_env.set_seed(cfg.seed + frames)
-        log.info("resumed from %s at %d frames", checkpointer.path, frames)
-    logger = None
-    if cfg.logger.backend:
-        logger = get_logger(cfg.logger.backend, logger_name=str(run_dir), experiment_name="logs")
-        logger.log_hparams(OmegaConf.to_container(cfg, resolve=True))
+    frames = resume_frames(checkpointer, stateful, resume=cfg.checkpoint.resume, env=train_env, seed=cfg.seed)
+    logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True))
 
     total = cfg.sac.total_frames
-    collector = Collector(
-        train_env, actor, frames_per_batch=cfg.sac.frames_per_batch, total_frames=total - frames,
-        init_random_frames=max(0, cfg.sac.init_random_frames - frames), device=device,
-        auto_register_policy_transforms=False,
-    ) if frames < total else []
+    collector = make_collector(train_env, actor, frames_done=frames, total_frames=total,
+                               frames_per_batch=cfg.sac.frames_per_batch,
+                               init_random_frames=cfg.sac.init_random_frames, device=device)
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
     bar = tqdm(total=total, initial=frames, desc=f"SAC {cfg.env.name}", disable=not cfg.progress)
     start, start_frames = time.perf_counter(), frames

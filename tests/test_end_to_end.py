@@ -64,3 +64,22 @@ def test_example_checkpoints_and_resumes(tmp_path):
     assert ckpt["objects"]["replay_buffer"]["size"] == 900
     assert (run_dir / "best_policy.pt").exists() and (run_dir / "density.pt").exists()
     assert (run_dir / "logs" / "scalars" / "eval" / "return.csv").exists() or any(run_dir.rglob("*.csv"))
+
+
+@pytest.mark.parametrize("script,extra", [
+    ("bc.py", ["bc.hidden_sizes=[32,32]", "bc.epochs=50"]),
+    ("gail_sac.py", ["sac.total_frames=400", "sac.init_random_frames=200", "eval.interval=200",
+                     "sac.hidden_sizes=[32,32]", "discriminator.hidden_sizes=[32,32]", "sac.batch_size=64",
+                     "discriminator.gradient_penalty=10"]),
+    ("red_sac.py", ["sac.total_frames=400", "sac.init_random_frames=200", "eval.interval=200",
+                    "sac.hidden_sizes=[32,32]", "red.hidden_sizes=[32,32]", "sac.batch_size=64", "red.epochs=20",
+                    "bc_pretrain.epochs=5"]),
+])
+def test_baseline_examples_run_and_write_their_policy(tmp_path, script, extra):
+    cmd = [sys.executable, str(ROOT / "examples" / script), f"logger.log_dir={tmp_path}", "progress=false", *extra]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    policies = list(tmp_path.rglob("*_policy.pt"))
+    assert policies, "the example wrote no policy"
+    saved = torch.load(policies[0], weights_only=True)
+    assert torch.isfinite(torch.tensor(saved["eval_return"]))
