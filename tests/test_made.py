@@ -94,3 +94,16 @@ def test_nll_loss_keys_are_configurable():
     assert torch.isfinite(loss(td)["loss_density"])
     with pytest.raises(KeyError, match="set_keys"):
         loss(TensorDict(observation=torch.randn(6, 2), action=torch.randn(6, 1), batch_size=[6]))
+
+
+def test_fitting_is_repeatable_with_a_seed():
+    x, _ = _correlated_gaussian(500)
+    data = TensorDict(observation=x[:, :1], action=x[:, 1:], batch_size=[500])
+    states = []
+    for _ in range(2):
+        torch.manual_seed(123)  # initial weights
+        made = MADE(1, 1, hidden_sizes=(16,))
+        fit_density(DensityNLLLoss(made), data, epochs=3, seed=7, progress=False)
+        states.append(made.state_dict())
+    for key in states[0]:
+        assert torch.equal(states[0][key], states[1][key]), key
