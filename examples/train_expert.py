@@ -63,13 +63,20 @@ def main(cfg: DictConfig) -> float:
     stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "evaluator": evaluator,
                 **sac.optimizers()}
     frames = resume_frames(checkpointer, stateful, resume=cfg.checkpoint.resume, env=train_env, seed=cfg.seed)
+    learning_starts = cfg.sac.init_random_frames
+    if frames == 0 and cfg.checkpoint.start_from:
+        # a light copy carries no replay buffer: the buffer refills from the restored policy
+        frames = int(Checkpointer(cfg.checkpoint.start_from).restore(stateful, optional={"replay_buffer"})["frames"])
+        train_env.set_seed(cfg.seed + frames)
+        learning_starts = frames + cfg.sac.init_random_frames  # refill with the restored policy first
+        log.info("started from the light checkpoint %s at %d frames", cfg.checkpoint.start_from, frames)
     logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True))
 
     total = cfg.sac.total_frames
     collector = make_collector(train_env, actor, frames_done=frames, total_frames=total,
                                frames_per_batch=cfg.sac.frames_per_batch,
                                init_random_frames=cfg.sac.init_random_frames, device=device)
-    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
+    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=learning_starts)
     bar = tqdm(total=total, initial=frames, desc=f"SAC {cfg.env.name}", disable=not cfg.progress)
     start, start_frames = time.perf_counter(), frames
 

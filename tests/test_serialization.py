@@ -58,3 +58,18 @@ def test_replay_buffer_state_saves_only_filled_rows(tmp_path):
     ckpt.restore({"rb": ReplayBufferState(back)})
     assert len(back) == 120
     torch.testing.assert_close(back.storage[:120]["obs"], rb.storage[:120]["obs"])
+
+
+def test_light_copy_without_replay_buffer_restores_the_rest(tmp_path):
+    net = torch.nn.Linear(2, 2)
+    ckpt = Checkpointer(tmp_path / "full.pt")
+    ckpt.save({"net": net, "replay_buffer": torch.nn.Linear(500, 500)}, frames=7)
+    light = Checkpointer(ckpt.copy_without(tmp_path / "light.pt", {"replay_buffer"}))
+    assert light.path.stat().st_size < ckpt.path.stat().st_size / 10
+    other, buffer = torch.nn.Linear(2, 2), torch.nn.Linear(500, 500)
+    before = buffer.weight.clone()
+    assert light.restore({"net": other, "replay_buffer": buffer}, optional={"replay_buffer"})["frames"] == 7
+    torch.testing.assert_close(other.weight, net.weight)
+    assert torch.equal(buffer.weight, before)  # absent: left as it was
+    with pytest.raises(KeyError, match="replay_buffer"):
+        light.restore({"net": other, "replay_buffer": buffer})

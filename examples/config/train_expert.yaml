@@ -30,6 +30,8 @@ logger:
 checkpoint:
   interval: 25000
   resume: true
+  start_from: null      # no checkpoint in the run folder: start from this light copy (see
+                        # Checkpointer.copy_without; the replay buffer is refilled by the policy)
 
 seed: 0
 device: cpu

@@ -92,8 +92,18 @@ class Checkpointer:
         logger.info("checkpoint written to %s (%s)", path, counters)
         return path
 
-    def restore(self, objects: dict[str, _Stateful]) -> dict:
+    def copy_without(self, path: str | os.PathLike, names: set[str] | frozenset[str]) -> Path:
+        """Writes a copy of the checkpoint without the named objects (e.g. a light copy without
+        the replay buffer, small enough to keep in a repository); returns its path."""
+        payload = torch.load(self.path, map_location="cpu", weights_only=True)
+        payload["objects"] = {k: v for k, v in payload["objects"].items() if k not in set(names)}
+        return atomic_torch_save(payload, path)
+
+    def restore(self, objects: dict[str, _Stateful], *, optional: frozenset[str] | set[str] = frozenset()) -> dict:
         """Loads every named object from the checkpoint; returns the saved counters.
+
+        Names in ``optional`` may be absent from the checkpoint (e.g. the replay buffer of a
+        light checkpoint, see :meth:`save`); those objects keep their current state.
 
         Raises:
             FileNotFoundError: there is no checkpoint.
@@ -102,6 +112,10 @@ class Checkpointer:
         if not self.exists():
             raise FileNotFoundError(f"No checkpoint at {self.path}.")
         payload = torch.load(self.path, map_location="cpu", weights_only=True)
+        skipped = (set(objects) - set(payload["objects"])) & set(optional)
+        if skipped:
+            logger.warning("checkpoint %s has no %s: left as they are", self.path, sorted(skipped))
+            objects = {k: v for k, v in objects.items() if k not in skipped}
         missing = set(objects) - set(payload["objects"])
         if missing:
             raise KeyError(
