@@ -59,3 +59,23 @@ def test_ndi_reward_on_env_passes_check_env_specs():
     td = env.rollout(30)
     assert torch.isfinite(td["next", "reward"]).all()
     assert (td["next", "reward"] >= floor).all()
+
+
+def test_fused_adam_follows_the_reference_update():
+    env = make_env(POINT_REACH_ID, seed=0)
+    obs_spec, act_spec = env.observation_spec["observation"], env.action_spec
+    batches = [env.rollout(64, break_when_any_done=False).reshape(-1) for _ in range(5)]
+    params = []
+    for impl in ("for-loop", "fused"):
+        torch.manual_seed(0)
+        actor = make_sac_actor(obs_spec, act_spec, hidden_sizes=(32,))
+        loss, target = make_sac_loss(actor, make_sac_qvalue(obs_spec, act_spec, hidden_sizes=(32,)),
+                                     action_spec=act_spec)
+        from torchrl_ndi.training import SACUpdater
+
+        sac = SACUpdater(loss, target, adam_implementation=impl)
+        torch.manual_seed(1)
+        for b in batches:
+            sac.step(b.clone())
+        params.append(torch.cat([p.detach().reshape(-1) for p in actor.parameters()]))
+    torch.testing.assert_close(params[0], params[1], rtol=1e-4, atol=1e-5)

@@ -21,6 +21,10 @@ class SACUpdater:
 
     Keyword Args:
         actor_lr, critic_lr, alpha_lr: Adam learning rates (SAC: ``3e-4`` each).
+        adam_implementation: ``"fused"`` (default: one kernel per parameter group, the same
+            update rule; measured about 1.15x more SAC updates per second on a 2-core CPU, see
+            ``benchmarks/results/adam_variants.md``), ``"foreach"``, or ``"for-loop"`` (torch's
+            per-tensor reference implementation, torch's CPU default).
 
     Examples:
         >>> from torchrl.envs import GymEnv
@@ -43,12 +47,17 @@ class SACUpdater:
         actor_lr: float = 3e-4,
         critic_lr: float = 3e-4,
         alpha_lr: float = 3e-4,
+        adam_implementation: str = "fused",
     ) -> None:
+        options = {"fused": {"fused": True}, "foreach": {"foreach": True}, "for-loop": {"foreach": False}}
+        if adam_implementation not in options:
+            raise ValueError(f"adam_implementation must be one of {sorted(options)}, got {adam_implementation!r}.")
+        kw = options[adam_implementation]
         self.loss = loss
         self.target_updater = target_updater
-        self.actor_opt = torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), lr=actor_lr)
-        self.critic_opt = torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), lr=critic_lr)
-        self.alpha_opt = torch.optim.Adam([loss.log_alpha], lr=alpha_lr)
+        self.actor_opt = torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), lr=actor_lr, **kw)
+        self.critic_opt = torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), lr=critic_lr, **kw)
+        self.alpha_opt = torch.optim.Adam([loss.log_alpha], lr=alpha_lr, **kw)
 
     def optimizers(self) -> dict[str, torch.optim.Optimizer]:
         """The optimisers by name, for checkpointing."""
