@@ -22,7 +22,8 @@ class SACUpdater:
     Keyword Args:
         actor_lr, critic_lr, alpha_lr: Adam learning rates (SAC: ``3e-4`` each).
         adam_implementation: ``"fused"`` (default: one kernel per parameter group, the same
-            update rule; measured about 1.15x more SAC updates per second on a 2-core CPU, see
+            update rule; 1.11x the SAC updates per second of the for-loop one, median of 6, on a
+            2-core CPU: see
             ``benchmarks/results/adam_variants.md``), ``"foreach"``, or ``"for-loop"`` (torch's
             per-tensor reference implementation, torch's CPU default).
 
