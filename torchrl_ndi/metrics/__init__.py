@@ -1,0 +1,18 @@
+"""The paper's metrics: normalised score, imitation KL, sample complexity, IQM aggregates."""
+from torchrl_ndi.metrics.aggregates import AggregateEstimate, interquartile_mean, iqm_with_ci
+from torchrl_ndi.metrics.imitation_kl import expected_policy_kl, gaussian_kl, policy_kl
+from torchrl_ndi.metrics.random_policy import StandardNormalPolicy
+from torchrl_ndi.metrics.sample_efficiency import steps_to_threshold
+from torchrl_ndi.metrics.scores import normalized_score
+
+__all__ = [
+    "AggregateEstimate",
+    "StandardNormalPolicy",
+    "expected_policy_kl",
+    "gaussian_kl",
+    "interquartile_mean",
+    "iqm_with_ci",
+    "normalized_score",
+    "policy_kl",
+    "steps_to_threshold",
+]
