@@ -63,7 +63,9 @@ def test_example_checkpoints_and_resumes(tmp_path):
     assert ckpt["counters"]["frames"] == 900
     assert ckpt["objects"]["replay_buffer"]["size"] == 900
     assert (run_dir / "best_policy.pt").exists() and (run_dir / "density.pt").exists()
-    assert (run_dir / "logs" / "scalars" / "eval" / "return.csv").exists() or any(run_dir.rglob("*.csv"))
+    # the CSV log spans both runs: evaluations at 300, 600 and, after the resume, 900 frames
+    rows = (run_dir / "logs" / "scalars" / "eval" / "return.csv").read_text().split()
+    assert [int(r.split(",")[0]) for r in rows] == [300, 600, 900]
 
 
 @pytest.mark.parametrize("script,extra", [
