@@ -16,7 +16,7 @@ __all__ = ["SlicedScoreMatchingLoss", "ScoreMatchingVariant", "ProjectionDistrib
 class ScoreMatchingVariant(str, Enum):
     """Which sliced score matching objective to minimise.
 
-    * ``SSM``: ``E[v^T (grad s) v + 1/2 (v^T s)^2]`` (Song et al., Eq. 8).
+    * ``SSM``: ``E[v^T (grad s) v + 1/2 (v^T s)^2]`` (Song et al., 2019).
     * ``SSM_VR``: the variance-reduced form ``E[v^T (grad s) v + 1/2 ||s||^2]``, valid when
       ``E[v v^T] = I`` (Gaussian or Rademacher projections).
     """

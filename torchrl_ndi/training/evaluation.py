@@ -57,7 +57,8 @@ def evaluate_policy(
         num_episodes: episodes to run.
         max_steps: step limit of each episode.
         imitation_reward: optional transform (e.g. ``Compose(DensityReward, MIReward)``)
-            applied to a copy of each episode to score it under the imitation reward.
+            applied to a copy of the episodes (all together) to score each under the
+            imitation reward.
         exploration_type: defaults to ``DETERMINISTIC`` (the squashed mean action).
     """
     if num_episodes < 1:
@@ -68,10 +69,12 @@ def evaluate_policy(
             rollout = env.rollout(max_steps, policy, break_when_any_done=True).reshape(-1)
             returns.append(rollout["next", "reward"].sum().item())
             lengths.append(rollout.shape[0])
-            if imitation_reward is not None:
-                scored = imitation_reward(rollout.clone())
-                imitation.append(scored["next", "reward"].sum().item())
             rollouts.append(rollout)
+    if imitation_reward is not None:
+        # all episodes scored together: batch-estimated terms (the MI reward's marginals) see
+        # every visited state, and a one-step episode is not a batch of one
+        scored = imitation_reward(torch.cat(rollouts, 0).clone())["next", "reward"].reshape(-1)
+        imitation = [chunk.sum().item() for chunk in torch.split(scored, lengths)]
     return EvaluationResult(
         returns=torch.tensor(returns),
         lengths=torch.tensor(lengths),

@@ -15,10 +15,10 @@ class DensityReward(RewardTermTransform):
     """Writes ``scale * clip(log q(s_t, a_t))`` as the reward of each transition.
 
     The imitation reward of Neural Density Imitation (Kim et al., "Imitation with
-    Neural Density Models", NeurIPS 2021, Eq. 3): phase 2 maximises
+    Neural Density Models", NeurIPS 2021): phase 2 maximises
     ``E[log q(s, a)]`` plus the occupancy-entropy terms. The density model is frozen
-    here (its parameters are not touched and the reward is computed under
-    ``torch.no_grad``).
+    by this transform (put in eval mode, ``requires_grad=False`` on its parameters) and
+    the reward is computed under ``torch.no_grad``.
 
     It works the three TorchRL ways:
 
