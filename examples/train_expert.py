@@ -69,6 +69,7 @@ def main(cfg: DictConfig) -> float:
         frames = int(Checkpointer(cfg.checkpoint.start_from).restore(stateful, optional={"replay_buffer"})["frames"])
         train_env.set_seed(cfg.seed + frames)
         learning_starts = frames + cfg.sac.init_random_frames  # refill with the restored policy first
+        evaluator.best = -float("inf")  # this run folder has no best_policy.pt yet: the next eval writes one
         log.info("started from the light checkpoint %s at %d frames", cfg.checkpoint.start_from, frames)
     logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True))
 
