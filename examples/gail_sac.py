@@ -114,7 +114,6 @@ def main(cfg: DictConfig) -> float:
         for _ in range(schedule.updates(frames=frames, new_frames=data.numel())):
             batch = replay_buffer.sample()  # scored by the current discriminator
             metrics.update({f"train/{k}": v for k, v in sac.step(batch).items()})
-            metrics["train/gail_reward"] = batch["next", "reward"].mean()
             updates += 1
             if updates % cfg.discriminator.update_every == 0:
                 batch["expert"] = expert_buffer.sample()
@@ -123,6 +122,8 @@ def main(cfg: DictConfig) -> float:
                 sum(v for k, v in d_out.items() if k.startswith("loss_")).backward()
                 disc_opt.step()
                 metrics.update({f"train/{k}": v.detach() for k, v in d_out.items()})
+        if "train/loss_actor" in metrics:  # the last update's batch, not one mean per update
+            metrics["train/gail_reward"] = batch["next", "reward"].mean()
         if cfg.discriminator.stop_on_saturation and frames > cfg.sac.init_random_frames:
             stopper.add_transitions(disc_reward.term(data, data["next"]), data["next", "done"])
 

@@ -157,6 +157,7 @@ def main(cfg: DictConfig) -> float:
                 mi_td["loss_critic"].backward()
                 optimizers["mi_critic_opt"].step()
                 metrics["train/mi_estimate"] = mi_td["mi_estimate"]
+        if "train/loss_actor" in metrics:  # the last update's batch, not one mean per update
             metrics["train/ndi_reward"] = batch["next", "reward"].mean()
 
         if is_due(frames, cfg.eval.interval, data.numel(), total):

@@ -134,6 +134,7 @@ def main(cfg: DictConfig) -> float:
         for _ in range(schedule.updates(frames=frames, new_frames=data.numel())):
             batch = replay_buffer.sample()  # the RED reward is computed here, on the sampled batch
             metrics.update({f"train/{k}": v for k, v in sac.step(batch).items()})
+        if "train/loss_actor" in metrics:  # the last update's batch, not one mean per update
             metrics["train/red_reward"] = batch["next", "reward"].mean()
 
         if is_due(frames, cfg.eval.interval, data.numel(), total):
