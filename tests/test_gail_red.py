@@ -115,7 +115,7 @@ def test_baseline_rewards_on_env_pass_check_env_specs():
 
 def test_baseline_bad_input():
     disc = StateActionMLP(3, 2, hidden_sizes=(8,))
-    with pytest.raises(KeyError, match="expert batch under 'expert'"):
+    with pytest.raises(KeyError, match="an expert batch under 'expert'"):
         GAILDiscriminatorLoss(disc)(_pairs(4))
     with pytest.raises(ValueError, match="gradient_penalty"):
         GAILDiscriminatorLoss(disc, gradient_penalty=-1)

@@ -1,4 +1,4 @@
-"""An MLP on standardised, concatenated ``(observation, action)``: GAIL's discriminator, RED's networks."""
+"""An MLP on standardised, concatenated ``(observation, action)``: GAIL's discriminator, RED's networks, ValueDICE's nu."""
 from __future__ import annotations
 
 import torch
@@ -24,6 +24,8 @@ class StateActionMLP(nn.Module):
         out_features: output size. Default ``1``.
         hidden_sizes: hidden widths. Default ``(256, 256)``.
         activation: activation class. Default ``nn.ReLU``.
+        output_bias: whether the last layer has a bias. Default ``True`` (ValueDICE's ``nu``
+            has none).
 
     Examples:
         >>> import torch
@@ -41,6 +43,7 @@ class StateActionMLP(nn.Module):
         out_features: int = 1,
         hidden_sizes: tuple[int, ...] = (256, 256),
         activation: type[nn.Module] = nn.ReLU,
+        output_bias: bool = True,
     ) -> None:
         super().__init__()
         self.observation_dim, self.action_dim = int(observation_dim), int(action_dim)
@@ -50,17 +53,27 @@ class StateActionMLP(nn.Module):
         for h in check_hidden_sizes(hidden_sizes):
             layers += [nn.Linear(prev, h), activation()]
             prev = h
-        layers.append(nn.Linear(prev, self.out_features))
+        layers.append(nn.Linear(prev, self.out_features, bias=output_bias))
         self.net = nn.Sequential(*layers)
         self.register_buffer("loc", torch.zeros(self.observation_dim + self.action_dim))
         self.register_buffer("scale", torch.ones(self.observation_dim + self.action_dim))
 
     @torch.no_grad()
-    def fit_standardization(self, observation: torch.Tensor, action: torch.Tensor, *, min_scale: float = 1e-3) -> None:
-        """Standardise inputs with the mean and std of the given (expert) pairs."""
+    def fit_standardization(
+        self, observation: torch.Tensor, action: torch.Tensor, *, min_scale: float = 1e-3,
+        standardize_action: bool = True,
+    ) -> None:
+        """Standardise inputs with the mean and std of the given (expert) pairs.
+
+        ``standardize_action=False`` leaves the (already bounded) actions as they are, as
+        ValueDICE's public code does.
+        """
         x = self._concat(observation, action)
-        self.loc.copy_(x.mean(0))
-        self.scale.copy_(x.std(0).clamp_min(min_scale))
+        loc, scale = x.mean(0), x.std(0).clamp_min(min_scale)
+        if not standardize_action:
+            loc[self.observation_dim:], scale[self.observation_dim:] = 0.0, 1.0
+        self.loc.copy_(loc)
+        self.scale.copy_(scale)
 
     def _concat(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         if observation.shape[-1] != self.observation_dim or action.shape[-1] != self.action_dim:

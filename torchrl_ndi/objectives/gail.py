@@ -11,6 +11,8 @@ from torch.nn import functional as F
 from torchrl.objectives import LossModule
 
 from torchrl_ndi.agents.state_action_mlp import StateActionMLP
+from torchrl_ndi.objectives.gradient_penalty import interpolated_gradient_penalty
+from torchrl_ndi.objectives.state_action_loss import read_loss_input
 
 __all__ = ["GAILDiscriminatorLoss"]
 
@@ -81,20 +83,11 @@ class GAILDiscriminatorLoss(LossModule):
     def _forward_value_estimator_keys(self, **kwargs) -> None:
         pass
 
-    def _get(self, tensordict: TensorDictBase, key: NestedKey) -> torch.Tensor:
-        value = tensordict.get(key, None)
-        if value is None:
-            raise KeyError(
-                f"GAILDiscriminatorLoss needs {key!r} in the batch (a policy batch at the root and an expert "
-                "batch under 'expert'); sample the expert buffer and set batch['expert'] = expert_batch."
-            )
-        return value
-
     @dispatch
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        k = self.tensor_keys
-        obs, act = self._get(tensordict, k.observation), self._get(tensordict, k.action)
-        e_obs, e_act = self._get(tensordict, k.expert_observation), self._get(tensordict, k.expert_action)
+        hint = "The loss takes a policy batch at the root and an expert batch under 'expert': set batch['expert'] = expert_batch."
+        obs, act, e_obs, e_act = (read_loss_input(self, tensordict, name, hint=hint)
+                                  for name in ("observation", "action", "expert_observation", "expert_action"))
         logit_policy = self.discriminator(obs, act)
         logit_expert = self.discriminator(e_obs, e_act)
         loss = F.binary_cross_entropy_with_logits(logit_expert, torch.ones_like(logit_expert)) + \
@@ -106,10 +99,6 @@ class GAILDiscriminatorLoss(LossModule):
         }
         if self.gradient_penalty > 0:
             n = min(obs.shape[0], e_obs.shape[0])
-            u = torch.rand(n, 1, device=obs.device, dtype=obs.dtype)  # one weight per sample
-            x_obs = (u * e_obs[:n] + (1 - u) * obs[:n]).detach().requires_grad_(True)
-            x_act = (u * e_act[:n] + (1 - u) * act[:n]).detach().requires_grad_(True)
-            grads = torch.autograd.grad(self.discriminator(x_obs, x_act).sum(), (x_obs, x_act), create_graph=True)
-            norm = torch.cat(grads, dim=-1).norm(dim=-1)
-            out["loss_gradient_penalty"] = self.gradient_penalty * ((norm - 1) ** 2).mean()
+            penalty = interpolated_gradient_penalty(self.discriminator, (e_obs[:n], e_act[:n]), (obs[:n], act[:n]))
+            out["loss_gradient_penalty"] = self.gradient_penalty * penalty
         return TensorDict(out, batch_size=[])

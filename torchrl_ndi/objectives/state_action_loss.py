@@ -9,7 +9,7 @@ from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
 
-__all__ = ["StateActionLoss"]
+__all__ = ["StateActionLoss", "read_loss_input"]
 
 
 class StateActionLoss(LossModule):
@@ -38,15 +38,26 @@ class StateActionLoss(LossModule):
 
     def read_pairs(self, tensordict: TensorDictBase) -> tuple[torch.Tensor, torch.Tensor]:
         """``(observation, action)`` from ``tensordict``, with an error naming a missing key."""
-        out = []
-        for name in ("observation", "action"):
-            key = getattr(self.tensor_keys, name)
-            value = tensordict.get(key, None)
-            if value is None:
-                raise KeyError(
-                    f"{type(self).__name__} expects the {name} at key {key!r}, which the input tensordict "
-                    f"lacks (it has {sorted(map(str, tensordict.keys(True, True)))}). "
-                    f"Use {type(self).__name__}.set_keys({name}=...) to point it elsewhere."
-                )
-            out.append(value)
-        return out[0], out[1]
+        return read_loss_input(self, tensordict, "observation"), read_loss_input(self, tensordict, "action")
+
+
+def read_loss_input(loss: LossModule, tensordict: TensorDictBase, name: str, *, hint: str = "") -> torch.Tensor:
+    """The entry of ``tensordict`` at ``loss.tensor_keys.<name>``; a missing one is an error naming it.
+
+    Args:
+        loss: a loss with an ``_AcceptedKeys`` dataclass.
+        tensordict: its input.
+        name: the field of ``_AcceptedKeys`` to read.
+
+    Keyword Args:
+        hint: appended to the error (how the caller usually fills that key).
+    """
+    key = getattr(loss.tensor_keys, name)
+    value = tensordict.get(key, None)
+    if value is None:
+        raise KeyError(
+            f"{type(loss).__name__} expects the {name} at key {key!r}, which the input tensordict lacks (it has "
+            f"{', '.join(sorted(map(str, tensordict.keys(True, True))))}). Use {type(loss).__name__}.set_keys({name}=...) "
+            f"to point it elsewhere.{(' ' + hint) if hint else ''}"
+        )
+    return value

@@ -1,0 +1,153 @@
+"""ValueDICE, top to bottom: the same loop as the other scripts, with a saddle-point loss and no reward.
+
+    python examples/value_dice.py                                 # PointReach, 1 demonstration
+    python examples/value_dice.py env.name=Hopper-v5 sac.total_frames=100000
+
+There is no reward transform and no critic: ``nu(s, a)`` and the actor play the min-max game
+of :class:`~torchrl_ndi.objectives.ValueDICELoss` on expert and replay batches. One backward
+pass of the summed ``loss_*`` terms gives both players their gradients (the actor's arrive
+reversed); each has its own Adam. The behaviour policy is the actor's mode plus Gaussian
+noise, as in the public code.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from pathlib import Path
+
+import hydra
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from tqdm.auto import tqdm
+
+from torchrl_ndi.agents import (
+    Standardizer,
+    StateActionMLP,
+    make_gaussian_exploration_policy,
+    make_sac_actor,
+    orthogonal_init_,
+)
+from torchrl_ndi.atomic_io import atomic_torch_save
+from torchrl_ndi.envs import make_env
+from torchrl_ndi.experts import expert_demonstrations
+from torchrl_ndi.objectives import ValueDICELoss
+from torchrl_ndi.training import (
+    BestPolicyEvaluator,
+    Checkpointer,
+    ReplayBufferState,
+    UpdateSchedule,
+    evaluate_policy,
+    fit_bc,
+    is_due,
+    make_collector,
+    make_run_logger,
+    resume_frames,
+)
+
+log = logging.getLogger("value_dice")
+
+
+@hydra.main(config_path="config", config_name="value_dice", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    device = torch.device(cfg.device)
+    torch.manual_seed(cfg.seed)
+    vd = cfg.value_dice
+
+    # ---- Expert transitions (with next states and terminal flags), in a buffer ---------------
+    demos = expert_demonstrations(cfg.env.name, num_trajectories=cfg.demonstrations.num_trajectories,
+                                  seed=cfg.seed, path=cfg.demonstrations.path).to(device)
+    obs_dim, act_dim = demos["observation"].shape[-1], demos["action"].shape[-1]
+    expert_keys = ["observation", "action", ("next", "observation"), ("next", "terminated")]
+    expert_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(demos.shape[0], device=device),
+                                           batch_size=cfg.sac.batch_size)
+    expert_buffer.extend(demos.select(*expert_keys))
+
+    # ---- Environments, the actor (states standardised by the expert's statistics) and nu -----
+    train_env = make_env(cfg.env.name, device=device, seed=cfg.seed)
+    eval_env = make_env(cfg.env.name, device=device, seed=cfg.seed + 10_000)
+    obs_spec, action_spec = train_env.observation_spec["observation"], train_env.action_spec
+    actor = make_sac_actor(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes), device=device,
+                           observation_standardizer=Standardizer.from_data(demos["observation"]))
+    nu = StateActionMLP(obs_dim, act_dim, hidden_sizes=tuple(vd.nu_hidden_sizes), output_bias=False).to(device)
+    nu.fit_standardization(demos["observation"], demos["action"], standardize_action=False)
+    if vd.orthogonal_init:
+        orthogonal_init_(actor)
+        orthogonal_init_(nu)
+    loss = ValueDICELoss(nu, actor, gamma=cfg.sac.gamma, replay_regularization=vd.replay_regularization,
+                         gradient_penalty=vd.gradient_penalty, orthogonal_regularization=vd.orthogonal_regularization,
+                         expert_absorbing_transitions=vd.expert_absorbing_transitions,
+                         replay_absorbing_transitions=vd.replay_absorbing_transitions)
+    nu_opt = torch.optim.Adam(loss.nu_parameters(), lr=vd.nu_lr)
+    actor_opt = torch.optim.Adam(actor.parameters(), lr=vd.actor_lr)
+    behaviour = make_gaussian_exploration_policy(actor, action_spec, sigma=vd.exploration_sigma)
+    replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.sac.buffer_size, device=device),
+                                           batch_size=cfg.sac.batch_size)
+
+    # ---- Optional BC pre-training of the actor (Table 8) -------------------------------------
+    if cfg.bc_pretrain.epochs > 0 and not (cfg.checkpoint.resume and (run_dir / "checkpoint.pt").exists()):
+        fit_bc(actor, demos, epochs=cfg.bc_pretrain.epochs, lr=cfg.bc_pretrain.lr, patience=None,
+               seed=cfg.seed, progress=cfg.progress)
+
+    # ---- Evaluation, resuming ------------------------------------------------------------------
+    evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps,
+                                    path=run_dir / "best_policy.pt", select_by="return")
+    checkpointer = Checkpointer(run_dir / "checkpoint.pt")
+    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "nu_opt": nu_opt,
+                "actor_opt": actor_opt, "evaluator": evaluator}
+    frames = resume_frames(checkpointer, stateful, resume=cfg.checkpoint.resume, env=train_env, seed=cfg.seed)
+    logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True))
+
+    total = cfg.sac.total_frames
+    collector = make_collector(train_env, behaviour, frames_done=frames, total_frames=total,
+                               frames_per_batch=cfg.sac.frames_per_batch,
+                               init_random_frames=cfg.sac.init_random_frames, device=device)
+    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.start_updates_frames)
+    bar = tqdm(total=total, initial=frames, desc="ValueDICE", disable=not cfg.progress)
+    start, start_frames = time.perf_counter(), frames
+
+    # ---- The min-max game on expert and replay batches ----------------------------------------
+    for data in collector:
+        replay_buffer.extend(data.reshape(-1))
+        frames += data.numel()
+        bar.update(data.numel())
+        metrics = {}
+        for _ in range(schedule.updates(frames=frames, new_frames=data.numel())):
+            batch = replay_buffer.sample()
+            batch["expert"] = expert_buffer.sample()
+            out = loss(batch)
+            nu_opt.zero_grad(set_to_none=True)
+            actor_opt.zero_grad(set_to_none=True)
+            sum(v for k, v in out.items() if k.startswith("loss_")).backward()
+            nu_opt.step()
+            actor_opt.step()
+            metrics = {f"train/{k}": v.detach() for k, v in out.items()}  # the last update's values
+
+        if is_due(frames, cfg.eval.interval, data.numel(), total):
+            result, eval_metrics = evaluator.evaluate(frames)
+            metrics.update(eval_metrics)
+            bar.set_postfix(ret=f"{result.mean_return:.1f}")
+            log.info("frames %d: eval return %.2f +- %.2f", frames, result.mean_return, result.std_return)
+        if logger is not None:
+            metrics["train/fps"] = (frames - start_frames) / (time.perf_counter() - start)
+            for name, value in metrics.items():
+                logger.log_scalar(name, float(value), step=frames)
+        if is_due(frames, cfg.checkpoint.interval, data.numel(), total):
+            checkpointer.save(stateful, frames=frames)
+        collector.update_policy_weights_()
+    bar.close()
+    if collector:
+        collector.shutdown()
+
+    final = evaluate_policy(eval_env, actor, num_episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps)
+    log.info("final eval return %.2f +- %.2f over %d episodes", final.mean_return, final.std_return,
+             cfg.eval.episodes)
+    atomic_torch_save({"actor": actor.state_dict(), "frames": frames, "eval_return": final.mean_return},
+                      run_dir / "final_policy.pt")
+    return final.mean_return
+
+
+if __name__ == "__main__":
+    main()
