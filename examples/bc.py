@@ -31,6 +31,8 @@ def main(cfg: DictConfig) -> float:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     device = torch.device(cfg.device)
     torch.manual_seed(cfg.seed)
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
 
     # ---- Demonstrations and the policy ---------------------------------------------------
     demos = expert_demonstrations(cfg.env.name, num_trajectories=cfg.demonstrations.num_trajectories,

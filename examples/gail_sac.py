@@ -23,6 +23,7 @@ from torchrl.envs import Compose
 from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import StateActionMLP, make_sac_actor, make_sac_loss, make_sac_qvalue
+from torchrl_ndi.atomic_io import atomic_torch_save
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.objectives import GAILDiscriminatorLoss
@@ -33,6 +34,7 @@ from torchrl_ndi.training import (
     SACUpdater,
     SaturationStopper,
     UpdateSchedule,
+    evaluate_policy,
     fit_bc,
     is_due,
     make_collector,
@@ -49,6 +51,8 @@ def main(cfg: DictConfig) -> float:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     device = torch.device(cfg.device)
     torch.manual_seed(cfg.seed)
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
 
     # ---- Expert demonstrations, in a buffer the discriminator samples from ------------------
     demos = expert_demonstrations(cfg.env.name, num_trajectories=cfg.demonstrations.num_trajectories,
@@ -146,7 +150,13 @@ def main(cfg: DictConfig) -> float:
     bar.close()
     if collector:
         collector.shutdown()
-    return evaluator.best
+
+    final = evaluate_policy(eval_env, actor, num_episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps)
+    log.info("final eval return %.2f +- %.2f over %d episodes", final.mean_return, final.std_return,
+             cfg.eval.episodes)
+    atomic_torch_save({"actor": actor.state_dict(), "frames": frames, "eval_return": final.mean_return},
+                      run_dir / "final_policy.pt")
+    return final.mean_return
 
 
 if __name__ == "__main__":

@@ -55,6 +55,8 @@ def main(cfg: DictConfig) -> float:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     device = torch.device(cfg.device)
     torch.manual_seed(cfg.seed)
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
 
     # ---- Expert demonstrations, sub-sampled by seed as in the paper's protocol -------------
     demos = expert_demonstrations(

@@ -54,6 +54,8 @@ def main(cfg: DictConfig) -> float:
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     device = torch.device(cfg.device)
     torch.manual_seed(cfg.seed)
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
     vd = cfg.value_dice
 
     # ---- Expert transitions (with next states and terminal flags), in a buffer ---------------

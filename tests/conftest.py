@@ -26,3 +26,22 @@ def make_batch(n: int, obs_dim: int = 3, act_dim: int = 2, *, terminated=None) -
         ),
         batch_size=[n],
     )
+
+
+def point_reach_random_returns(episodes: int = 20) -> list[float]:
+    """Returns of the uniform random policy on PointReach (about -72), the learning tests' reference."""
+    from torchrl_ndi.envs import POINT_REACH_ID, make_env
+
+    env = make_env(POINT_REACH_ID, seed=123)
+    return [env.rollout(50).get(("next", "reward")).sum().item() for _ in range(episodes)]
+
+
+def assert_beats_random(returns: list[float], random_returns: list[float]) -> None:
+    """Every seed beats the best random episode, the seed mean is 3 random stds above the random
+    mean, and the difference is significant (one-sided Welch's t-test, p < 1e-3)."""
+    from scipy import stats
+
+    got, rand = torch.tensor(returns), torch.tensor(random_returns)
+    assert got.min() > rand.max(), (returns, random_returns)
+    assert got.mean() > rand.mean() + 3 * rand.std(), (returns, random_returns)
+    assert stats.ttest_ind(returns, random_returns, equal_var=False, alternative="greater").pvalue < 1e-3

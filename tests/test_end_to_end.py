@@ -7,9 +7,10 @@ from pathlib import Path
 
 import pytest
 import torch
-from scipy import stats
 
-from torchrl_ndi.envs import POINT_REACH_ID, make_env
+from torchrl_ndi.envs import POINT_REACH_ID
+
+from conftest import assert_beats_random, point_reach_random_returns
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = [
@@ -39,14 +40,7 @@ def test_ndi_beats_random_policy_with_margin(tmp_path):
              "logger.exp_name=learn")
         final = torch.load(_run_dir(tmp_path, seed, "learn") / "final_policy.pt", weights_only=True)
         ndi.append(final["eval_return"])
-    env = make_env(POINT_REACH_ID, seed=123)
-    random_returns = [env.rollout(50).get(("next", "reward")).sum().item() for _ in range(20)]
-    ndi_t, rand_t = torch.tensor(ndi), torch.tensor(random_returns)
-    # every seed beats the best of 20 random episodes, the seed mean is 3 random-episode stds
-    # above the random mean, and the difference is significant (Welch's t-test)
-    assert ndi_t.min() > rand_t.max(), (ndi, random_returns)
-    assert ndi_t.mean() > rand_t.mean() + 3 * rand_t.std(), (ndi, random_returns)
-    assert stats.ttest_ind(ndi, random_returns, equal_var=False, alternative="greater").pvalue < 1e-3
+    assert_beats_random(ndi, point_reach_random_returns())
 
 
 def test_example_checkpoints_and_resumes(tmp_path):
@@ -73,6 +67,9 @@ def test_example_checkpoints_and_resumes(tmp_path):
     ("gail_sac.py", ["sac.total_frames=400", "sac.init_random_frames=200", "eval.interval=200",
                      "sac.hidden_sizes=[32,32]", "discriminator.hidden_sizes=[32,32]", "sac.batch_size=64",
                      "discriminator.gradient_penalty=10"]),
+    ("value_dice.py", ["sac.total_frames=400", "sac.init_random_frames=200", "sac.start_updates_frames=100",
+                       "eval.interval=200", "sac.hidden_sizes=[32,32]", "value_dice.nu_hidden_sizes=[32,32]",
+                       "sac.batch_size=64", "sac.utd_ratio=1", "bc_pretrain.epochs=5"]),
     ("red_sac.py", ["sac.total_frames=400", "sac.init_random_frames=200", "eval.interval=200",
                     "sac.hidden_sizes=[32,32]", "red.hidden_sizes=[32,32]", "sac.batch_size=64", "red.epochs=20",
                     "bc_pretrain.epochs=5"]),

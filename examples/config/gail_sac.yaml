@@ -51,6 +51,7 @@ checkpoint:
 
 seed: 0
 device: cpu
+threads: 0              # torch intra-op threads; 0 = torch's default (1 per core is best beside other jobs)
 progress: true
 
 hydra:

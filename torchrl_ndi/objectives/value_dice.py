@@ -48,14 +48,17 @@ def orthogonal_regularization(module: nn.Module, coef: float) -> torch.Tensor:
         >>> bool(orthogonal_regularization(layer, 1e-4) < 1e-10)
         True
     """
+    return _gram_penalty([m for m in module.modules() if isinstance(m, nn.Linear)], coef, type(module).__name__)
+
+
+def _gram_penalty(layers: list[nn.Linear], coef: float, owner: str) -> torch.Tensor:
+    if not layers:
+        raise ValueError(f"{owner} has no nn.Linear layer to regularise.")
     terms = []
-    for layer in module.modules():
-        if isinstance(layer, nn.Linear):
-            gram = layer.weight @ layer.weight.T
-            off_diagonal = gram * (1 - torch.eye(gram.shape[0], device=gram.device, dtype=gram.dtype))
-            terms.append(off_diagonal.square().sum())
-    if not terms:
-        raise ValueError(f"{type(module).__name__} has no nn.Linear layer to regularise.")
+    for layer in layers:
+        gram = layer.weight @ layer.weight.T
+        off_diagonal = gram * (1 - torch.eye(gram.shape[0], device=gram.device, dtype=gram.dtype))
+        terms.append(off_diagonal.square().sum())
     return coef * torch.stack(terms).sum()
 
 
@@ -191,6 +194,9 @@ class ValueDICELoss(LossModule):
                              f"{actor_network.in_keys}.")
         self.nu_network = nu_network
         self.actor_network = actor_network
+        self._actor_layers = [m for m in actor_network.modules() if isinstance(m, nn.Linear)]
+        if not self._actor_layers:
+            raise ValueError("ValueDICELoss's actor has no nn.Linear layer for the orthogonal regulariser.")
         self.nu_absorbing = nn.Parameter(torch.zeros(()))
         self.gamma = float(gamma)
         self.replay_regularization = float(replay_regularization)
@@ -274,7 +280,7 @@ class ValueDICELoss(LossModule):
 
         out = {
             "loss_value_dice": objective,
-            "loss_orthogonal": orthogonal_regularization(self.actor_network, self.orthogonal_coef),
+            "loss_orthogonal": _gram_penalty(self._actor_layers, self.orthogonal_coef, "actor"),
             "nu_expert": nu_e.mean().detach(),
             "nu_replay": nu_r.mean().detach(),
             "nu_absorbing": nu_abs.detach(),

@@ -11,9 +11,10 @@ __all__ = ["SACUpdater"]
 class SACUpdater:
     """Owns SAC's three Adam optimisers and applies one update per call.
 
-    The update is TorchRL's: ``SACLoss`` gives ``loss_actor``, ``loss_qvalue`` and
+    The update is TorchRL's: ``SACLoss`` (or ``DiscreteSACLoss``) gives ``loss_actor``, ``loss_qvalue`` and
     ``loss_alpha``; each is stepped by its own optimiser (as in TorchRL's SAC example
-    and the original SAC), then the target Q-networks are moved by Polyak averaging.
+    and the original SAC), then the target Q-networks are moved by Polyak averaging. A fixed
+    temperature (``fixed_alpha=True``) has no optimiser.
 
     Args:
         loss: a :class:`~torchrl.objectives.SACLoss`.
@@ -58,16 +59,20 @@ class SACUpdater:
         self.target_updater = target_updater
         self.actor_opt = torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), lr=actor_lr, **kw)
         self.critic_opt = torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), lr=critic_lr, **kw)
-        self.alpha_opt = torch.optim.Adam([loss.log_alpha], lr=alpha_lr, **kw)
+        # a fixed temperature (``fixed_alpha=True``) is a buffer: nothing to step
+        self.alpha_opt = torch.optim.Adam([loss.log_alpha], lr=alpha_lr, **kw) if loss.log_alpha.requires_grad else None
 
     def optimizers(self) -> dict[str, torch.optim.Optimizer]:
         """The optimisers by name, for checkpointing."""
-        return {"actor_opt": self.actor_opt, "critic_opt": self.critic_opt, "alpha_opt": self.alpha_opt}
+        opts = {"actor_opt": self.actor_opt, "critic_opt": self.critic_opt, "alpha_opt": self.alpha_opt}
+        return {name: opt for name, opt in opts.items() if opt is not None}
 
     def step(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
         """One update on ``batch``; returns the detached loss terms (tensors, no host sync)."""
         out = self.loss(batch)
         for opt, key in ((self.actor_opt, "loss_actor"), (self.critic_opt, "loss_qvalue"), (self.alpha_opt, "loss_alpha")):
+            if opt is None:
+                continue
             opt.zero_grad(set_to_none=True)
             out[key].backward()
             opt.step()

@@ -1,0 +1,41 @@
+# Room World (appendix C.1, Table 4): rooms visited when maximising policy entropy only
+# (reward.lambda_f=0) or the SAELBO (lambda_f > 0), with no env reward.
+#   python examples/room_world.py reward.lambda_f=0.01 seed=1
+# benchmarks/room_world_table4.py runs the whole table.
+reward:
+  lambda_f: 0.01             # the paper sweeps 0, 0.01, 0.1, 1
+  bandwidth: 0.1             # GaussianKernelCritic width, in standard deviations of the free cells
+                             # (0.1 std is about 1 cell along the pathway, 0.4 across it)
+sac:                         # TorchRL's DiscreteSACLoss
+  fixed_alpha: 1.0           # entropy weight 1, as in the SAELBO H(pi) + lambda_f (MI term); null = learned
+  total_frames: 20000
+  init_random_frames: 1000
+  frames_per_batch: 100
+  utd_ratio: 1.0
+  batch_size: 256
+  buffer_size: 100000
+  gamma: 0.99
+  tau: 0.005
+  actor_lr: 3.0e-4
+  critic_lr: 3.0e-4
+  alpha_lr: 3.0e-4
+  hidden_sizes: [64, 64]
+
+eval:
+  episodes: 20               # stochastic policy: the entropy-maximising policy is the object
+
+logger:
+  backend: csv
+  exp_name: room_world
+  log_dir: runs
+
+seed: 0
+device: cpu
+threads: 0              # torch intra-op threads; 0 = torch's default (1 per core is best beside other jobs)
+progress: true
+
+hydra:
+  run:
+    dir: ${logger.log_dir}/${logger.exp_name}/lambda${reward.lambda_f}/seed${seed}
+  job:
+    chdir: false

@@ -1,0 +1,114 @@
+"""Room World, top to bottom: discrete SAC on the SAELBO's MI reward alone, counting the rooms it visits.
+
+    python examples/room_world.py reward.lambda_f=0      # policy entropy only
+    python examples/room_world.py reward.lambda_f=0.01   # the SAELBO
+
+There is no env reward. SAC's entropy bonus is the SAELBO's ``r_pi`` (its temperature learned,
+as in NDI); ``MIReward`` adds ``lambda_f * r_f`` with the same fixed Gaussian-kernel critic
+NDI uses, scored on every replay batch. After training, the stochastic policy runs
+``eval.episodes`` episodes of 100 steps and the script writes how many of the ten rooms
+each one entered to ``results.json``.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import time
+from pathlib import Path
+
+import hydra
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+from tqdm.auto import tqdm
+
+from torchrl_ndi.agents import Standardizer, make_discrete_sac_actor, make_discrete_sac_loss, make_discrete_sac_qvalue
+from torchrl_ndi.atomic_io import atomic_write_text
+from torchrl_ndi.envs import ROOM_WORLD_ID, RoomWorldEnv, make_env, rooms_visited
+from torchrl_ndi.training import SACUpdater, UpdateSchedule, make_collector, make_run_logger
+from torchrl_ndi.transforms import GaussianKernelCritic, MIReward
+
+log = logging.getLogger("room_world")
+EPISODE_STEPS = 100
+
+
+@hydra.main(config_path="config", config_name="room_world", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    device = torch.device(cfg.device)
+    torch.manual_seed(cfg.seed)
+    if cfg.threads:
+        torch.set_num_threads(cfg.threads)
+
+    # ---- The MI reward: NDI's fixed critic, standardised on the grid's free cells -------------
+    cells = torch.as_tensor(RoomWorldEnv().free_cells, device=device)
+    critic = GaussianKernelCritic(2, bandwidth=cfg.reward.bandwidth).to(device)
+    critic.fit_standardization(cells)
+    mi_reward = MIReward(critic, lambda_f=cfg.reward.lambda_f, gamma=cfg.sac.gamma)
+
+    # ---- Env, discrete SAC agent, replay buffer scored at sample time -------------------------
+    train_env = make_env(ROOM_WORLD_ID, device=device, seed=cfg.seed)
+    eval_env = make_env(ROOM_WORLD_ID, device=device, seed=cfg.seed + 10_000)
+    obs_spec, action_spec = train_env.observation_spec["observation"], train_env.action_spec
+    hidden = tuple(cfg.sac.hidden_sizes)
+    actor = make_discrete_sac_actor(obs_spec, action_spec, hidden_sizes=hidden, device=device,
+                                    observation_standardizer=Standardizer.from_data(cells))
+    qvalue = make_discrete_sac_qvalue(obs_spec, action_spec, hidden_sizes=hidden, device=device,
+                                      observation_standardizer=Standardizer.from_data(cells))
+    loss, target_updater = make_discrete_sac_loss(actor, qvalue, action_spec, gamma=cfg.sac.gamma, tau=cfg.sac.tau,
+                                                  fixed_alpha=cfg.sac.fixed_alpha)
+    sac = SACUpdater(loss, target_updater, actor_lr=cfg.sac.actor_lr, critic_lr=cfg.sac.critic_lr,
+                     alpha_lr=cfg.sac.alpha_lr)
+    replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.sac.buffer_size, device=device),
+                                           batch_size=cfg.sac.batch_size, transform=mi_reward)
+    logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True))
+
+    total = cfg.sac.total_frames
+    collector = make_collector(train_env, actor, frames_done=0, total_frames=total,
+                               frames_per_batch=cfg.sac.frames_per_batch,
+                               init_random_frames=cfg.sac.init_random_frames, device=device)
+    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
+    bar = tqdm(total=total, desc=f"Room World lambda_f={cfg.reward.lambda_f}", disable=not cfg.progress)
+    frames, start = 0, time.perf_counter()
+
+    # ---- SAC on r_pi (entropy bonus) + lambda_f r_f --------------------------------------------
+    for data in collector:
+        data = data.reshape(-1)
+        replay_buffer.extend(data)
+        frames += data.numel()
+        bar.update(data.numel())
+        metrics = {}
+        for _ in range(schedule.updates(frames=frames, new_frames=data.numel())):
+            batch = replay_buffer.sample()
+            metrics = {f"train/{k}": v for k, v in sac.step(batch).items()}
+            metrics["train/mi_reward"] = batch["next", "reward"].mean()
+        metrics["train/rooms_visited_collected"] = rooms_visited(data["next", "observation"].cpu())
+        if logger is not None:
+            metrics["train/fps"] = frames / (time.perf_counter() - start)
+            for name, value in metrics.items():
+                logger.log_scalar(name, float(value), step=frames)
+        collector.update_policy_weights_()
+    bar.close()
+    if collector:
+        collector.shutdown()
+
+    # ---- How many rooms the stochastic policy visits in 100 steps --------------------------------
+    with set_exploration_type(ExplorationType.RANDOM), torch.no_grad():
+        visited = []
+        for _ in range(cfg.eval.episodes):
+            episode = eval_env.rollout(EPISODE_STEPS, actor)
+            positions = torch.cat([episode["observation"][:1], episode["next", "observation"]]).cpu()
+            visited.append(rooms_visited(positions))
+    visited_t = torch.tensor(visited, dtype=torch.float32)
+    result = {"lambda_f": float(cfg.reward.lambda_f), "seed": int(cfg.seed), "frames": frames,
+              "rooms_visited_mean": visited_t.mean().item(), "rooms_visited": visited}
+    atomic_write_text(json.dumps(result, indent=2), run_dir / "results.json")
+    log.info("lambda_f %g seed %d: %.2f rooms visited on average over %d episodes", cfg.reward.lambda_f, cfg.seed,
+             result["rooms_visited_mean"], cfg.eval.episodes)
+    return result["rooms_visited_mean"]
+
+
+if __name__ == "__main__":
+    main()
