@@ -1,5 +1,6 @@
 """Shipped experts and their demonstrations: manifests, checksums, loaders, export."""
 from torchrl_ndi.experts.manifest import ExpertManifest, sha256_of
+from torchrl_ndi.experts.reference import ReferenceReturns, reference_returns
 from torchrl_ndi.experts.sources import BUILT_IN_EXPERT_SEED, expert_demonstrations
 from torchrl_ndi.experts.store import (
     EXPERTS_DIR,
@@ -22,5 +23,7 @@ __all__ = [
     "load_expert_demonstrations",
     "load_expert_policy",
     "record_trajectories",
+    "ReferenceReturns",
+    "reference_returns",
     "sha256_of",
 ]

@@ -1,0 +1,121 @@
+"""The sweep harness: spec expansion, the runner (local and Ray, skip and resume), and the report."""
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+import torch
+
+from torchrl_ndi.envs import POINT_REACH_ID
+from torchrl_ndi.experts import reference_returns
+from torchrl_ndi.sweeps import RunSpec, SweepSpec, run_sweep
+from torchrl_ndi.sweeps.report import collect_runs, write_report
+from torchrl_ndi.sweeps.__main__ import main as sweeps_cli
+
+ROOT = Path(__file__).resolve().parents[1]
+BC = {"bc.epochs": 20, "bc.hidden_sizes": [16, 16], "eval.episodes": 2, "progress": False, "threads": 1}
+
+
+def test_spec_expands_the_product_and_rejects_bad_specs(tmp_path):
+    spec = SweepSpec(name="t", methods=["ndi", "gail"], envs=["A", "B"], seeds=[0, 1, 2],
+                     grid={"reward.lambda_f": [0.0, 0.01], "bc_pretrain.epochs": [0, 100]},
+                     grid_methods={"reward.lambda_f": ["ndi"]}, overrides={"threads": 1},
+                     method_overrides={"gail": {"discriminator.gradient_penalty": 10}})
+    runs = spec.runs()
+    assert len(runs) == 2 * 3 * (4 + 2)  # ndi: 2 x 2 settings; gail: only bc_pretrain's 2
+    assert len({r.run_id for r in runs}) == len(runs)
+    gail = [r for r in runs if r.method == "gail"][0]
+    assert "reward.lambda_f" not in gail.settings and gail.overrides["discriminator.gradient_penalty"] == 10
+    cmd = gail.command("python", tmp_path / "x", ROOT / "examples")
+    assert cmd[1].endswith("gail_sac.py") and f"hydra.run.dir={tmp_path / 'x'}" in cmd and "env.name=A" in cmd
+    with pytest.raises(ValueError, match="Unknown methods"):
+        SweepSpec(name="t", methods=["dqn"], envs=["A"], seeds=[0])
+    with pytest.raises(ValueError, match="at least one entry in seeds"):
+        SweepSpec(name="t", methods=["bc"], envs=["A"], seeds=[])
+    with pytest.raises(ValueError, match="not in grid"):
+        SweepSpec(name="t", methods=["bc"], envs=["A"], seeds=[0], grid_methods={"x": ["bc"]})
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: t\nmethods: [bc]\nenvs: [A]\nseeds: [0]\nsedes: [1]\n")
+    with pytest.raises(ValueError, match="Valid keys"):
+        SweepSpec.from_yaml(bad)
+    with pytest.raises(FileNotFoundError, match="examples_dir"):
+        gail.command("python", tmp_path, tmp_path)
+
+
+def _fake_run(root: Path, method: str, seed: int, final: float, curve: list[tuple[int, float]]) -> None:
+    spec = RunSpec(method, POINT_REACH_ID, seed)
+    run_dir = root / spec.run_id
+    (run_dir / "logs" / "scalars" / "eval").mkdir(parents=True)
+    (run_dir / "run.json").write_text(spec.to_json())
+    (run_dir / "done.json").write_text(json.dumps({"eval_return": final, "frames": curve[-1][0], "seconds": 1.0}))
+    (run_dir / "logs" / "scalars" / "eval" / "return.csv").write_text("".join(f"{s},{v}\n" for s, v in curve))
+
+
+def test_report_tables_match_a_hand_computation(tmp_path):
+    ref = reference_returns(POINT_REACH_ID)
+    gap = ref.expert_mean - ref.random_mean
+    at = lambda score: ref.random_mean + score * gap  # the return with this normalised score
+    _fake_run(tmp_path, "ndi", 0, at(0.8), [(1000, at(0.2)), (2000, at(0.95)), (3000, at(0.8))])
+    _fake_run(tmp_path, "ndi", 1, at(1.0), [(1000, at(0.5)), (2000, at(0.7)), (3000, at(1.0))])
+    _fake_run(tmp_path, "gail", 0, at(0.1), [(1000, at(0.0)), (2000, at(0.1))])
+    (tmp_path / "gail/pending").mkdir(parents=True)
+    (tmp_path / "gail/pending/run.json").write_text(RunSpec("gail", POINT_REACH_ID, 1).to_json())
+    report = write_report(tmp_path, threshold_fraction=0.9).read_text()
+    rows = {r["method"]: r for r in csv.DictReader((tmp_path / "table.csv").open())}
+    assert float(rows["ndi"]["normalized_score_mean"]) == pytest.approx(0.9, abs=1e-4)
+    assert float(rows["ndi"]["return_mean"]) == pytest.approx((at(0.8) + at(1.0)) / 2, abs=1e-3)
+    assert rows["ndi"]["steps_to_threshold"] == "2500 (2 of 2)"  # seed 0 at 2000, seed 1 at 3000
+    assert rows["gail"]["steps_to_threshold"] == "not reached (0 of 1)" and rows["gail"]["seeds"] == "1"
+    assert "gail/torchrl_ndi-PointReach-v0/default/seed1 (pending)" in report
+    assert "3 of 4 runs finished" in report and (tmp_path / "curves_torchrl_ndi-PointReach-v0.png").exists()
+    assert len(list(csv.reader((tmp_path / "runs.csv").open()))) == 5
+    with pytest.raises(ValueError, match="no run folders"):
+        collect_runs(tmp_path / "gail" / "torchrl_ndi-PointReach-v0" / "default" / "seed0" / "logs")
+
+
+def test_local_runner_skips_done_runs_resumes_and_records_failures(tmp_path):
+    spec = SweepSpec(name="t", methods=["bc"], envs=[POINT_REACH_ID], seeds=[0, 1], overrides=BC)
+    outcomes = run_sweep(spec, tmp_path, parallel=2, progress=False)
+    assert [o.status for o in outcomes] == ["done", "done"]
+    first = json.loads((tmp_path / spec.runs()[0].run_id / "done.json").read_text())
+    assert torch.isfinite(torch.tensor(first["eval_return"]))
+    assert [o.status for o in run_sweep(spec, tmp_path, progress=False)] == ["skipped", "skipped"]
+    (tmp_path / spec.runs()[1].run_id / "done.json").unlink()  # as if interrupted before the end
+    assert [o.status for o in run_sweep(spec, tmp_path, progress=False)] == ["skipped", "done"]
+    broken = SweepSpec(name="t", methods=["bc"], envs=[POINT_REACH_ID], seeds=[0],
+                       overrides={**BC, "bc.epochs": "not-a-number"})
+    (outcome,) = run_sweep(broken, tmp_path / "broken", progress=False)
+    assert outcome.status == "failed"
+    failed = json.loads((tmp_path / "broken" / broken.runs()[0].run_id / "failed.json").read_text())
+    assert failed["exit_code"] != 0 and failed["stderr_tail"]
+
+
+@pytest.mark.slow
+def test_smoke_tier_runs_every_method_end_to_end(tmp_path):
+    """The CI smoke tier: every method on PointReach through the CLI, then its report."""
+    assert sweeps_cli(["run", str(ROOT / "benchmarks" / "tiers" / "smoke.yaml"), "--out", str(tmp_path),
+                       "--parallel", "2"]) == 0
+    records = collect_runs(tmp_path)
+    assert len(records) == 10 and all(r.status == "done" for r in records)
+    rows = list(csv.DictReader((tmp_path / "table.csv").open()))
+    assert sorted(r["method"] for r in rows) == ["bc", "gail", "ndi", "red", "value_dice"]
+    assert all(torch.isfinite(torch.tensor(float(r["normalized_score_mean"]))) for r in rows)
+    assert (tmp_path / "report.md").exists() and (tmp_path / "curves_torchrl_ndi-PointReach-v0.png").exists()
+
+
+def test_ray_backend_runs_the_same_runs(tmp_path):
+    pytest.importorskip("ray")
+    import ray
+
+    spec = SweepSpec(name="t", methods=["bc"], envs=[POINT_REACH_ID], seeds=[0, 1], overrides=BC)
+    try:
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+        outcomes = run_sweep(spec, tmp_path, backend="ray", progress=False)
+    finally:
+        ray.shutdown()
+    assert [o.status for o in outcomes] == ["done", "done"]
+    shutil.rmtree(tmp_path / spec.runs()[0].run_id)
+    assert [o.status for o in run_sweep(spec, tmp_path, progress=False)] == ["done", "skipped"]

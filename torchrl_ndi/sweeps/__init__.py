@@ -1,0 +1,5 @@
+"""Sweeps over methods x tasks x seeds x settings: a runner (local or Ray) and a report of tables and curves."""
+from torchrl_ndi.sweeps.runner import RunOutcome, execute_run, run_sweep
+from torchrl_ndi.sweeps.spec import METHOD_SCRIPTS, RunSpec, SweepSpec, default_examples_dir
+
+__all__ = ["METHOD_SCRIPTS", "RunSpec", "SweepSpec", "default_examples_dir", "RunOutcome", "execute_run", "run_sweep"]

@@ -1,0 +1,246 @@
+"""A sweep's report: per-run CSV, the paper-style table (markdown and CSV), IQM aggregates, learning curves."""
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+from collections import defaultdict
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+
+from torchrl_ndi.atomic_io import atomic_write_text
+from torchrl_ndi.experts.reference import reference_returns
+from torchrl_ndi.metrics import iqm_with_ci, normalized_score, steps_to_threshold
+from torchrl_ndi.sweeps.runner import DONE_FILE, FAILED_FILE, SPEC_FILE
+from torchrl_ndi.sweeps.spec import RunSpec
+
+__all__ = ["RunRecord", "collect_runs", "write_report"]
+
+_CURVE = Path("logs") / "scalars" / "eval" / "return.csv"
+
+
+@dataclass
+class RunRecord:
+    """One run folder as the report sees it."""
+
+    spec: RunSpec
+    status: str                       # "done", "failed" or "pending"
+    eval_return: float | None = None
+    frames: int = 0
+    seconds: float = 0.0
+    steps: list[int] = field(default_factory=list)     # the evaluation curve
+    returns: list[float] = field(default_factory=list)
+
+    @property
+    def group(self) -> tuple[str, str, str]:
+        return self.spec.env, self.spec.method, self.spec.setting_name
+
+
+def _read_curve(path: Path) -> tuple[list[int], list[float]]:
+    if not path.exists():
+        return [], []
+    steps, values = [], []
+    for row in csv.reader(path.read_text().splitlines()):
+        if len(row) >= 2:
+            steps.append(int(float(row[0])))
+            values.append(float(row[1]))
+    return steps, values
+
+
+def collect_runs(sweep_dir: str | os.PathLike) -> list[RunRecord]:
+    """Every run folder under ``sweep_dir`` (those with a ``run.json``), finished or not."""
+    sweep_dir = Path(sweep_dir)
+    if not sweep_dir.is_dir():
+        raise FileNotFoundError(f"No sweep folder at {sweep_dir}.")
+    records = []
+    for spec_file in sorted(sweep_dir.rglob(SPEC_FILE)):
+        run_dir = spec_file.parent
+        spec = RunSpec(**json.loads(spec_file.read_text()))
+        steps, returns = _read_curve(run_dir / _CURVE)
+        if (run_dir / DONE_FILE).exists():
+            done = json.loads((run_dir / DONE_FILE).read_text())
+            records.append(RunRecord(spec, "done", done["eval_return"], done["frames"], done["seconds"], steps, returns))
+        else:
+            status = "failed" if (run_dir / FAILED_FILE).exists() else "pending"
+            records.append(RunRecord(spec, status, steps=steps, returns=returns))
+    if not records:
+        raise ValueError(f"{sweep_dir} holds no run folders (no {SPEC_FILE}); run the sweep first.")
+    return records
+
+
+def _fmt(values: list[float], digits: int = 1) -> str:
+    if not values:
+        return "n/a"
+    t = torch.tensor(values, dtype=torch.float64)
+    std = t.std(unbiased=False).item() if len(values) > 1 else 0.0
+    return f"{t.mean().item():.{digits}f} ± {std:.{digits}f}"
+
+
+def _markdown(header: list[str], rows: list[list[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines) + "\n"
+
+
+def _csv(header: list[str], rows: list[list]) -> str:
+    buf = io.StringIO()
+    writer = csv.writer(buf)
+    writer.writerow(header)
+    writer.writerows(rows)
+    return buf.getvalue()
+
+
+def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | None = None,
+                 threshold_fraction: float = 1.0, title: str | None = None, plots: bool = True) -> Path:
+    """Writes the report of a sweep and returns the markdown file.
+
+    * ``runs.csv``: one row per run (status, final return, normalised score, frames, seconds).
+    * ``table.md`` / ``table.csv``: per task, method and setting, the final deterministic
+      evaluation return and the normalised score ``(R - R_random) / (R_expert - R_random)``
+      (mean ± std over seeds, references from
+      :func:`~torchrl_ndi.experts.reference_returns`), and the env steps until the evaluation
+      return first reached ``threshold_fraction`` of the expert's (Table 9; the mean over the
+      seeds that reached it, with how many did).
+    * the IQM of the normalised scores over tasks and seeds per method and setting, with a 95 %
+      stratified-bootstrap CI (rliable's method) when there are at least 2 scores.
+    * ``curves_<env>.png``: return against env steps, the mean over seeds and a band from
+      the lowest to the highest seed, one line per method and setting (matplotlib).
+
+    Runs that failed or are not finished are listed, never counted.
+    """
+    sweep_dir = Path(sweep_dir)
+    out_dir = Path(out_dir or sweep_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    records = collect_runs(sweep_dir)
+    refs = {}
+    for env in sorted({r.spec.env for r in records}):
+        try:
+            refs[env] = reference_returns(env)
+        except ValueError:
+            refs[env] = None
+
+    def score(env: str, value: float) -> float | None:
+        ref = refs[env]
+        if ref is None:
+            return None
+        return normalized_score(torch.tensor([value]), random_return=ref.random_mean,
+                                expert_return=ref.expert_mean).item()
+
+    run_rows = [[r.spec.run_id, r.status, "" if r.eval_return is None else f"{r.eval_return:.3f}",
+                 "" if r.eval_return is None or refs[r.spec.env] is None else f"{score(r.spec.env, r.eval_return):.4f}",
+                 r.frames, f"{r.seconds:.0f}"] for r in records]
+    atomic_write_text(_csv(["run", "status", "eval_return", "normalized_score", "frames", "seconds"], run_rows),
+                      out_dir / "runs.csv")
+
+    groups: dict[tuple[str, str, str], list[RunRecord]] = defaultdict(list)
+    for r in records:
+        if r.status == "done":
+            groups[r.group].append(r)
+    header = ["task", "method", "setting", "seeds", "return", "normalized score",
+              f"steps to score {threshold_fraction:g}"]
+    rows, csv_rows = [], []
+    by_method: dict[tuple[str, str], dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+    for (env, method, setting), runs in sorted(groups.items()):
+        returns = [r.eval_return for r in runs]
+        scores = [score(env, v) for v in returns] if refs[env] is not None else []
+        for s in scores:
+            by_method[(method, setting)][env].append(s)
+        reached = []
+        if refs[env] is not None:
+            ref = refs[env]  # the return whose normalised score is threshold_fraction
+            level = ref.random_mean + threshold_fraction * (ref.expert_mean - ref.random_mean)
+            reached = [steps_to_threshold(r.steps, r.returns, level) for r in runs if r.steps]
+        hit = [s for s in reached if s is not None]
+        if not reached:
+            steps_cell = "n/a"
+        elif not hit:
+            steps_cell = f"not reached (0 of {len(reached)})"
+        else:
+            steps_cell = f"{sum(hit) / len(hit):.0f} ({len(hit)} of {len(reached)})"
+        rows.append([env, method, setting, str(len(runs)), _fmt(returns), _fmt(scores, 3), steps_cell])
+        t = torch.tensor(returns, dtype=torch.float64)
+        csv_rows.append([env, method, setting, len(runs), t.mean().item(), t.std(unbiased=False).item(),
+                         "" if not scores else sum(scores) / len(scores), steps_cell])
+    atomic_write_text(_csv(["task", "method", "setting", "seeds", "return_mean", "return_std",
+                            "normalized_score_mean", "steps_to_threshold"], csv_rows), out_dir / "table.csv")
+
+    iqm_rows = []
+    for (method, setting), per_task in sorted(by_method.items()):
+        flat = [s for v in per_task.values() for s in v]
+        if len(flat) >= 2:
+            est = iqm_with_ci(dict(per_task))
+            iqm_rows.append([method, setting, str(len(per_task)), str(len(flat)),
+                             f"{est.value:.3f} [{est.low:.3f}, {est.high:.3f}]"])
+        else:
+            iqm_rows.append([method, setting, str(len(per_task)), str(len(flat)),
+                             "n/a" if not flat else f"{flat[0]:.3f} (one score)"])
+
+    pending = [r.spec.run_id + f" ({r.status})" for r in records if r.status != "done"]
+    lines = [f"# {title or sweep_dir.name}", "",
+             f"{sum(r.status == 'done' for r in records)} of {len(records)} runs finished. Returns are the final "
+             "deterministic evaluation on the true env reward; mean ± std over seeds.", ""]
+    lines += ["## Results", "", _markdown(header, rows)]
+    lines += ["## Reference returns", "",
+              _markdown(["task", "expert", "random", "episodes", "source"],
+                        [[env, "n/a", "n/a", "", "none"] if ref is None else
+                         [env, f"{ref.expert_mean:.1f} ± {ref.expert_std:.1f}",
+                          f"{ref.random_mean:.1f} ± {ref.random_std:.1f}", str(ref.episodes), ref.source]
+                         for env, ref in refs.items()])]
+    lines += ["## IQM of normalised scores (95 % stratified bootstrap CI)", "",
+              _markdown(["method", "setting", "tasks", "scores", "IQM [CI]"], iqm_rows)]
+    if pending:
+        lines += ["## Not counted", ""] + [f"- {p}" for p in pending] + [""]
+    if plots:
+        for env in sorted({g[0] for g in groups}):
+            png = _plot_curves(env, {k: v for k, v in groups.items() if k[0] == env}, out_dir)
+            if png is not None:
+                lines += [f"![{env}]({png.name})", ""]
+    report = out_dir / "report.md"
+    atomic_write_text("\n".join(lines), report)
+    return report
+
+
+def _plot_curves(env: str, groups: dict, out_dir: Path) -> Path | None:
+    try:
+        import matplotlib
+    except ImportError as err:
+        raise ImportError("The report's curves need matplotlib: pip install 'torchrl-ndi[sweep]', or pass "
+                          "plots=False.") from err
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    drawn = False
+    for (_, method, setting), runs in sorted(groups.items()):
+        label = method if setting == "default" else f"{method} ({setting})"
+        curves = [(r.steps, r.returns) for r in runs if len(r.steps) > 1 and r.frames > 0]
+        if not curves:  # BC has no env steps: its final return as a level
+            ax.axhline(sum(r.eval_return for r in runs) / len(runs), ls="--", lw=1, label=label, color="gray")
+            drawn = True
+            continue
+        steps = sorted(set.intersection(*(set(s) for s, _ in curves)))
+        if not steps:
+            continue
+        table = torch.tensor([[dict(zip(s, v))[k] for k in steps] for s, v in curves])
+        line, = ax.plot(steps, table.mean(0), label=label)
+        ax.fill_between(steps, table.min(0).values, table.max(0).values, alpha=0.2, color=line.get_color())
+        drawn = True
+    if not drawn:
+        plt.close(fig)
+        return None
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("evaluation return")
+    ax.set_title(f"{env}: mean over seeds, band = min to max")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    path = out_dir / f"curves_{env.replace('/', '-')}.png"
+    tmp = path.with_suffix(".tmp.png")
+    fig.savefig(tmp, dpi=120)
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path

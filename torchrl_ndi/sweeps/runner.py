@@ -1,0 +1,147 @@
+"""Running a sweep: each run in its own folder, locally in parallel or as Ray tasks; finished runs skipped."""
+from __future__ import annotations
+
+import json
+import logging
+import os
+import subprocess
+import sys
+import time
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from tqdm.auto import tqdm
+
+from torchrl_ndi.atomic_io import atomic_write_text
+from torchrl_ndi.sweeps.spec import RunSpec, SweepSpec, default_examples_dir
+
+__all__ = ["RunOutcome", "run_sweep", "execute_run", "DONE_FILE", "FAILED_FILE", "SPEC_FILE"]
+
+log = logging.getLogger(__name__)
+
+SPEC_FILE = "run.json"      # the run's spec, written before it starts
+DONE_FILE = "done.json"     # written when the script succeeded (what the report reads)
+FAILED_FILE = "failed.json"  # the last failure's exit code and stderr tail
+_LOG_FILE = "output.log"
+
+
+@dataclass
+class RunOutcome:
+    """What happened to one run: ``"done"``, ``"skipped"`` (done before) or ``"failed"``."""
+
+    run_id: str
+    status: str
+    seconds: float = 0.0
+    message: str = ""
+
+
+def execute_run(run: RunSpec, sweep_dir: str | os.PathLike, *, examples_dir: str | os.PathLike | None = None,
+                python: str | None = None, timeout_s: float | None = None) -> RunOutcome:
+    """Runs one sweep entry as a subprocess in ``sweep_dir/<run_id>`` unless it is already done.
+
+    The script's own checkpoint makes an interrupted run resume where it stopped. On success
+    ``done.json`` records the final evaluation return (from the script's ``final_policy.pt``),
+    the wall time and the command; on failure ``failed.json`` keeps the exit code and the
+    end of stderr, and the next sweep retries it.
+    """
+    run_dir = Path(sweep_dir) / run.run_id
+    if (run_dir / DONE_FILE).exists():
+        return RunOutcome(run.run_id, "skipped")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(run.to_json(), run_dir / SPEC_FILE)
+    cmd = run.command(python or sys.executable, run_dir, Path(examples_dir or default_examples_dir()))
+    start = time.perf_counter()
+    with open(run_dir / _LOG_FILE, "a") as out:
+        try:
+            proc = subprocess.run(cmd, stdout=out, stderr=subprocess.PIPE, text=True, timeout=timeout_s)
+            code, err = proc.returncode, proc.stderr
+        except subprocess.TimeoutExpired as exc:
+            code, err = -1, f"timed out after {timeout_s} s\n{exc.stderr or ''}"
+        out.write(err if isinstance(err, str) else "")
+    seconds = time.perf_counter() - start
+    final = run_dir / "final_policy.pt"
+    if code != 0 or not final.exists():
+        message = (err or "")[-4000:] if code != 0 else f"exit code 0 but {final} is missing"
+        atomic_write_text(json.dumps({"exit_code": code, "stderr_tail": message, "command": cmd}, indent=2),
+                          run_dir / FAILED_FILE)
+        return RunOutcome(run.run_id, "failed", seconds, message.strip().splitlines()[-1] if message.strip() else "")
+    result = torch.load(final, weights_only=True)
+    done = {"eval_return": float(result["eval_return"]), "frames": int(result.get("frames", 0)),
+            "seconds": seconds, "command": cmd}
+    (run_dir / FAILED_FILE).unlink(missing_ok=True)
+    atomic_write_text(json.dumps(done, indent=2), run_dir / DONE_FILE)
+    return RunOutcome(run.run_id, "done", seconds)
+
+
+def run_sweep(
+    spec: SweepSpec,
+    sweep_dir: str | os.PathLike,
+    *,
+    backend: str = "local",
+    parallel: int = 1,
+    examples_dir: str | os.PathLike | None = None,
+    ray_address: str | None = None,
+    cpus_per_run: float = 1.0,
+    timeout_s: float | None = None,
+    progress: bool = True,
+) -> list[RunOutcome]:
+    """Runs every entry of ``spec`` that is not done yet; returns one outcome per run.
+
+    Each run writes its config (Hydra's ``.hydra/``), metrics (the TorchRL logger's CSVs),
+    checkpoint and final policy to ``sweep_dir/<method>/<env>/<setting>/seed<N>/``; a sweep
+    that is interrupted and started again skips finished runs and resumes the others.
+
+    Args:
+        spec: the sweep.
+        sweep_dir: where the run folders go (the spec is copied to ``sweep.json``).
+
+    Keyword Args:
+        backend: ``"local"`` runs ``parallel`` subprocesses at a time on this machine;
+            ``"ray"`` submits each run as a Ray task needing ``cpus_per_run`` CPUs to the
+            cluster at ``ray_address`` (``None``: a local Ray instance), so Ray schedules them
+            (every node needs this checkout at the same path, e.g. through a Ray
+            ``runtime_env``). Pass ``threads=1`` in the overrides when runs share cores.
+        parallel: concurrent runs of the local backend.
+        examples_dir: the ``examples/`` folder with the method scripts.
+        timeout_s: a run that takes longer is stopped and marked failed.
+        progress: a progress bar over runs.
+    """
+    if backend not in ("local", "ray"):
+        raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}.")
+    if parallel < 1:
+        raise ValueError(f"parallel must be >= 1, got {parallel}.")
+    sweep_dir = Path(sweep_dir)
+    sweep_dir.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(json.dumps(spec.__dict__, indent=2, sort_keys=True, default=str), sweep_dir / "sweep.json")
+    runs = spec.runs()
+    kwargs = {"examples_dir": str(examples_dir) if examples_dir else None, "timeout_s": timeout_s}
+    bar = tqdm(total=len(runs), desc=f"sweep {spec.name}", disable=not progress)
+    outcomes: list[RunOutcome] = []
+
+    def record(outcome: RunOutcome) -> None:
+        outcomes.append(outcome)
+        bar.update(1)
+        level = logging.WARNING if outcome.status == "failed" else logging.INFO
+        log.log(level, "%s: %s (%.0f s) %s", outcome.run_id, outcome.status, outcome.seconds, outcome.message)
+
+    if backend == "local":
+        with ThreadPoolExecutor(max_workers=parallel) as pool:  # threads only wait on subprocesses
+            for outcome in pool.map(lambda r: execute_run(r, sweep_dir, **kwargs), runs):
+                record(outcome)
+    else:
+        try:
+            import ray
+        except ImportError as err:
+            raise ImportError("backend='ray' needs Ray: pip install 'torchrl-ndi[sweep]' (or pip install ray).") from err
+        if not ray.is_initialized():
+            ray.init(address=ray_address, include_dashboard=False, log_to_driver=False)
+        remote = ray.remote(num_cpus=cpus_per_run)(execute_run)
+        pending = [remote.remote(r, str(sweep_dir), **kwargs) for r in runs]
+        while pending:
+            ready, pending = ray.wait(pending, num_returns=1)
+            record(ray.get(ready[0]))
+    bar.close()
+    order = {r.run_id: i for i, r in enumerate(runs)}
+    return sorted(outcomes, key=lambda o: order[o.run_id])
