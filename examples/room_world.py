@@ -25,7 +25,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import Standardizer, make_discrete_sac_actor, make_discrete_sac_loss, make_discrete_sac_qvalue
-from torchrl_ndi.atomic_io import atomic_write_text
+from torchrl_ndi.atomic_io import atomic_torch_save, atomic_write_text
 from torchrl_ndi.envs import ROOM_WORLD_ID, RoomWorldEnv, make_env, rooms_visited
 from torchrl_ndi.training import SACUpdater, UpdateSchedule, make_collector, make_run_logger
 from torchrl_ndi.transforms import GaussianKernelCritic, MIReward
@@ -105,6 +105,9 @@ def main(cfg: DictConfig) -> float:
     result = {"lambda_f": float(cfg.reward.lambda_f), "seed": int(cfg.seed), "frames": frames,
               "rooms_visited_mean": visited_t.mean().item(), "rooms_visited": visited}
     atomic_write_text(json.dumps(result, indent=2), run_dir / "results.json")
+    # the sweep runner's common result file; this task's score is the rooms visited
+    atomic_torch_save({"actor": actor.state_dict(), "frames": frames, "eval_return": result["rooms_visited_mean"],
+                       "metric": "rooms_visited"}, run_dir / "final_policy.pt")
     log.info("lambda_f %g seed %d: %.2f rooms visited on average over %d episodes", cfg.reward.lambda_f, cfg.seed,
              result["rooms_visited_mean"], cfg.eval.episodes)
     return result["rooms_visited_mean"]

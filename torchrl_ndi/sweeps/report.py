@@ -4,8 +4,10 @@ from __future__ import annotations
 import csv
 import io
 import json
-import math
 import os
+import platform
+import subprocess
+from datetime import datetime, timezone
 from collections import defaultdict
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -180,7 +182,7 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
                              "n/a" if not flat else f"{flat[0]:.3f} (one score)"])
 
     pending = [r.spec.run_id + f" ({r.status})" for r in records if r.status != "done"]
-    lines = [f"# {title or sweep_dir.name}", "",
+    lines = [f"# {title or sweep_dir.name}", "", _provenance(sweep_dir), "",
              f"{sum(r.status == 'done' for r in records)} of {len(records)} runs finished. Returns are the final "
              "deterministic evaluation on the true env reward; mean ± std over seeds.", ""]
     lines += ["## Results", "", _markdown(header, rows)]
@@ -202,6 +204,19 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
     report = out_dir / "report.md"
     atomic_write_text("\n".join(lines), report)
     return report
+
+
+def _provenance(sweep_dir: Path) -> str:
+    """Machine, date and commit of the report, and where each run's command is recorded."""
+    try:
+        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                                cwd=Path(__file__).parent, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        commit = ""
+    return (f"Report of `{sweep_dir}` written {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC on "
+            f"{platform.system()} {platform.machine()} ({os.cpu_count()} CPUs), Python {platform.python_version()}, "
+            f"torchrl-ndi commit {commit or 'unknown'}. Each run's exact command is in its `done.json`, "
+            "the sweep's spec in `sweep.json`.")
 
 
 def _plot_curves(env: str, groups: dict, out_dir: Path) -> Path | None:

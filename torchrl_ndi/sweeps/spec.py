@@ -21,6 +21,7 @@ METHOD_SCRIPTS: dict[str, str] = {
     "gail": "gail_sac.py",
     "red": "red_sac.py",
     "value_dice": "value_dice.py",
+    "room_world": "room_world.py",  # Table 4; its "return" is the number of rooms visited
 }
 
 
