@@ -4,8 +4,9 @@
 # benchmarks/room_world_table4.py runs the whole table.
 reward:
   lambda_f: 0.01             # the paper sweeps 0, 0.01, 0.1, 1
-  bandwidth: 0.1             # GaussianKernelCritic width, in standard deviations of the free cells
-                             # (0.1 std is about 1 cell along the pathway, 0.4 across it)
+  bandwidth: 0.5             # GaussianKernelCritic width, in standard deviations of the free cells
+                             # (0.5 std is about 5 cells along the pathway, 1.7 across it); at 0.1 the
+                             # critic's first term pays so much for staying put that no lambda_f helped
 sac:                         # TorchRL's DiscreteSACLoss
   fixed_alpha: 1.0           # entropy weight 1, as in the SAELBO H(pi) + lambda_f (MI term); null = learned
   total_frames: 20000
