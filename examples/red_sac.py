@@ -24,7 +24,6 @@ from torchrl.envs import Compose
 from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import StateActionMLP, make_sac_actor, make_sac_loss, make_sac_qvalue
-from torchrl_ndi.atomic_io import atomic_torch_save
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.objectives import REDPredictorLoss
@@ -34,7 +33,7 @@ from torchrl_ndi.training import (
     ReplayBufferState,
     SACUpdater,
     UpdateSchedule,
-    evaluate_policy,
+    finish_run,
     fit_bc,
     fit_loss_module,
     is_due,
@@ -156,12 +155,9 @@ def main(cfg: DictConfig) -> float:
     if collector:
         collector.shutdown()
 
-    final = evaluate_policy(eval_env, actor, num_episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps)
-    log.info("final eval return %.2f +- %.2f over %d episodes", final.mean_return, final.std_return,
-             cfg.eval.episodes)
-    atomic_torch_save({"actor": actor.state_dict(), "frames": frames, "eval_return": final.mean_return},
-                      run_dir / "final_policy.pt")
-    return final.mean_return
+    final = finish_run(eval_env, actor, env_id=cfg.env.name, run_dir=run_dir, frames=frames,
+                       episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps)
+    return final["eval_return"]
 
 
 if __name__ == "__main__":

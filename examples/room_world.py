@@ -42,6 +42,9 @@ def main(cfg: DictConfig) -> float:
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
 
+    if cfg.env.name != ROOM_WORLD_ID:
+        raise ValueError(f"room_world.py runs {ROOM_WORLD_ID} only, got env.name={cfg.env.name!r}.")
+
     # ---- The MI reward: NDI's fixed critic, standardised on the grid's free cells -------------
     cells = torch.as_tensor(RoomWorldEnv().free_cells, device=device)
     critic = GaussianKernelCritic(2, bandwidth=cfg.reward.bandwidth).to(device)

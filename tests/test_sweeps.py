@@ -30,7 +30,7 @@ def test_spec_expands_the_product_and_rejects_bad_specs(tmp_path):
     gail = [r for r in runs if r.method == "gail"][0]
     assert "reward.lambda_f" not in gail.settings and gail.overrides["discriminator.gradient_penalty"] == 10
     cmd = gail.command("python", tmp_path / "x", ROOT / "examples")
-    assert cmd[1].endswith("gail_sac.py") and f"hydra.run.dir={tmp_path / 'x'}" in cmd and "env.name=A" in cmd
+    assert cmd[1].endswith("gail_sac.py") and f"hydra.run.dir='{tmp_path / 'x'}'" in cmd and "env.name=A" in cmd
     with pytest.raises(ValueError, match="Unknown methods"):
         SweepSpec(name="t", methods=["dqn"], envs=["A"], seeds=[0])
     with pytest.raises(ValueError, match="at least one entry in seeds"):

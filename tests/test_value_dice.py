@@ -128,6 +128,8 @@ def test_value_dice_bad_input():
     td["expert"] = make_batch(6, OBS, ACT)
     with pytest.raises(ValueError, match="same size"):
         loss(td)
+    with pytest.raises(ValueError, match="empty expert batch"):
+        loss(_batch(0))
     td = _batch(8)
     td["next", "terminated"] = td["next", "terminated"].float()
     with pytest.raises(ValueError, match="must be boolean"):

@@ -2,6 +2,9 @@
 # (reward.lambda_f=0) or the SAELBO (lambda_f > 0), with no env reward.
 #   python examples/room_world.py reward.lambda_f=0.01 seed=1
 # benchmarks/room_world_table4.py runs the whole table.
+env:
+  name: torchrl_ndi/RoomWorld-v0   # the script is written for this task only
+
 reward:
   lambda_f: 0.01             # the paper sweeps 0, 0.01, 0.1, 1
   bandwidth: 0.5             # GaussianKernelCritic width, in standard deviations of the free cells

@@ -92,9 +92,8 @@ def room_world_expert_actions() -> list[int]:
 
     walk(3, int(doors[1][0] - pos[0]))  # to the first pair of doors
     for k in range(_ROOMS_PER_SIDE):
-        up, down = 1 + k, 1 + _ROOMS_PER_SIDE + k
         if k > 0:
-            walk(3, int(doors[up][0] - pos[0]))
+            walk(3, int(doors[1 + k][0] - pos[0]))
         walk(0, 2)  # doorway, then into the room above
         walk(1, 4)  # back to the pathway, doorway, into the room below
         if k < _ROOMS_PER_SIDE - 1:

@@ -242,6 +242,8 @@ class ValueDICELoss(LossModule):
         e_obs, e_act, e_next, e_term = self._read(tensordict, "expert_")
         r_obs, r_act, r_next, r_term = self._read(tensordict, "")
         n = e_obs.shape[0]
+        if n == 0:
+            raise ValueError("ValueDICELoss got an empty expert batch; is the expert buffer filled?")
         if r_obs.shape[0] != n:
             raise ValueError(f"The expert and replay batches must have the same size (the gradient penalty pairs "
                              f"them), got {n} and {r_obs.shape[0]}.")

@@ -36,6 +36,7 @@ class RunRecord:
     seconds: float = 0.0
     steps: list[int] = field(default_factory=list)     # the evaluation curve
     returns: list[float] = field(default_factory=list)
+    imitation_kl: float | None = None                  # normalised E_pi[KL(pi || pi_E)], if measured
 
     @property
     def group(self) -> tuple[str, str, str]:
@@ -65,7 +66,8 @@ def collect_runs(sweep_dir: str | os.PathLike) -> list[RunRecord]:
         steps, returns = _read_curve(run_dir / _CURVE)
         if (run_dir / DONE_FILE).exists():
             done = json.loads((run_dir / DONE_FILE).read_text())
-            records.append(RunRecord(spec, "done", done["eval_return"], done["frames"], done["seconds"], steps, returns))
+            records.append(RunRecord(spec, "done", done["eval_return"], done["frames"], done["seconds"], steps, returns,
+                                     done.get("imitation_kl_normalized")))
         else:
             status = "failed" if (run_dir / FAILED_FILE).exists() else "pending"
             records.append(RunRecord(spec, status, steps=steps, returns=returns))
@@ -143,7 +145,7 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
         if r.status == "done":
             groups[r.group].append(r)
     header = ["task", "method", "setting", "seeds", "return", "normalized score",
-              f"steps to score {threshold_fraction:g}"]
+              f"steps to score {threshold_fraction:g}", "imitation KL (normalised)"]
     rows, csv_rows = [], []
     by_method: dict[tuple[str, str], dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
     for (env, method, setting), runs in sorted(groups.items()):
@@ -163,12 +165,16 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
             steps_cell = f"not reached (0 of {len(reached)})"
         else:
             steps_cell = f"{sum(hit) / len(hit):.0f} ({len(hit)} of {len(reached)})"
-        rows.append([env, method, setting, str(len(runs)), _fmt(returns), _fmt(scores, 3), steps_cell])
+        kls = [r.imitation_kl for r in runs if r.imitation_kl is not None]
+        rows.append([env, method, setting, str(len(runs)), _fmt(returns), _fmt(scores, 3), steps_cell,
+                     _fmt(kls, 3)])
         t = torch.tensor(returns, dtype=torch.float64)
         csv_rows.append([env, method, setting, len(runs), t.mean().item(), t.std(unbiased=False).item(),
-                         "" if not scores else sum(scores) / len(scores), steps_cell])
+                         "" if not scores else sum(scores) / len(scores), steps_cell,
+                         "" if not kls else sum(kls) / len(kls)])
     atomic_write_text(_csv(["task", "method", "setting", "seeds", "return_mean", "return_std",
-                            "normalized_score_mean", "steps_to_threshold"], csv_rows), out_dir / "table.csv")
+                            "normalized_score_mean", "steps_to_threshold", "imitation_kl_normalized_mean"],
+                           csv_rows), out_dir / "table.csv")
 
     iqm_rows = []
     for (method, setting), per_task in sorted(by_method.items()):

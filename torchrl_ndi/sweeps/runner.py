@@ -42,8 +42,8 @@ def execute_run(run: RunSpec, sweep_dir: str | os.PathLike, *, examples_dir: str
     """Runs one sweep entry as a subprocess in ``sweep_dir/<run_id>`` unless it is already done.
 
     The script's own checkpoint makes an interrupted run resume where it stopped. On success
-    ``done.json`` records the final evaluation return (from the script's ``final_policy.pt``),
-    the wall time and the command; on failure ``failed.json`` keeps the exit code and the
+    ``done.json`` records the scalar metrics of the script's ``final_policy.pt`` (the final
+    evaluation return, the imitation KL where there is an expert), the wall time and the command; on failure ``failed.json`` keeps the exit code and the
     end of stderr, and the next sweep retries it.
     """
     run_dir = Path(sweep_dir) / run.run_id
@@ -68,8 +68,10 @@ def execute_run(run: RunSpec, sweep_dir: str | os.PathLike, *, examples_dir: str
                           run_dir / FAILED_FILE)
         return RunOutcome(run.run_id, "failed", seconds, message.strip().splitlines()[-1] if message.strip() else "")
     result = torch.load(final, weights_only=True)
-    done = {"eval_return": float(result["eval_return"]), "frames": int(result.get("frames", 0)),
-            "seconds": seconds, "command": cmd}
+    done = {k: (v.item() if isinstance(v, torch.Tensor) else v) for k, v in result.items()
+            if isinstance(v, (int, float)) or (isinstance(v, torch.Tensor) and v.numel() == 1)}
+    done.update(eval_return=float(result["eval_return"]), frames=int(result.get("frames", 0)), seconds=seconds,
+                command=cmd)
     (run_dir / FAILED_FILE).unlink(missing_ok=True)
     atomic_write_text(json.dumps(done, indent=2), run_dir / DONE_FILE)
     return RunOutcome(run.run_id, "done", seconds)

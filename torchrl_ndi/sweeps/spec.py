@@ -74,7 +74,8 @@ class RunSpec:
                                     "checkout; pass examples_dir=... (--examples-dir) pointing at its examples/.")
         values = {**self.overrides, **self.settings, "env.name": self.env, "seed": self.seed}
         args = [f"{k}={_hydra_value(v)}" for k, v in values.items()]
-        return [python, str(script), f"hydra.run.dir={run_dir}", *args]
+        # quoted: Hydra's override grammar would read the '=' of a setting's folder name
+        return [python, str(script), f"hydra.run.dir='{run_dir}'", *args]
 
     def to_json(self) -> str:
         return json.dumps(asdict(self), indent=2, sort_keys=True)
