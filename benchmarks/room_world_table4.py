@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import subprocess
 import sys
@@ -27,6 +28,16 @@ from torchrl_ndi.sweeps import SweepSpec, run_sweep
 
 PAPER = {"random": "1.3 ± 0.3", 1.0: "1.5 ± 0.6", 0.1: "3.2 ± 0.9", 0.01: "6.7 ± 2.5", 0.0: "1.4 ± 0.4",
          "expert": "10 ± 0"}
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
 
 
 def scripted_rooms(policy, episodes: int, seed: int) -> list[int]:
@@ -84,7 +95,8 @@ def main() -> None:
         "# Room World, Table 4: rooms visited in 100 steps",
         "",
         f"Command: `python {' '.join(sys.argv)}`  ",
-        f"Machine: {platform.machine()}, {platform.processor() or 'cpu'}, Python {platform.python_version()}; "
+        f"Machine: {_cpu_name()}, {os.cpu_count()} CPUs, {platform.system()} {platform.machine()}, "
+        f"Python {platform.python_version()}; "
         f"date {datetime.now(timezone.utc):%Y-%m-%d}; commit {commit or 'unknown'}.",
         "",
         f"Learners: discrete SAC (TorchRL `DiscreteSACLoss`, temperature fixed at 1), {args.frames} env steps, "

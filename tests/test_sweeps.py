@@ -85,6 +85,9 @@ def test_local_runner_skips_done_runs_resumes_and_records_failures(tmp_path):
     assert [o.status for o in run_sweep(spec, tmp_path, progress=False)] == ["skipped", "skipped"]
     (tmp_path / spec.runs()[1].run_id / "done.json").unlink()  # as if interrupted before the end
     assert [o.status for o in run_sweep(spec, tmp_path, progress=False)] == ["skipped", "done"]
+    assert [o.run_id for o in run_sweep(spec, tmp_path, only=["seed1"], progress=False)] == [spec.runs()[1].run_id]
+    with pytest.raises(ValueError, match="No run"):
+        run_sweep(spec, tmp_path, only=["Hopper"], progress=False)
     broken = SweepSpec(name="t", methods=["bc"], envs=[POINT_REACH_ID], seeds=[0],
                        overrides={**BC, "bc.epochs": "not-a-number"})
     (outcome,) = run_sweep(broken, tmp_path / "broken", progress=False)

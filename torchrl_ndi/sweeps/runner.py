@@ -87,6 +87,7 @@ def run_sweep(
     ray_address: str | None = None,
     cpus_per_run: float = 1.0,
     timeout_s: float | None = None,
+    only: list[str] | None = None,
     progress: bool = True,
 ) -> list[RunOutcome]:
     """Runs every entry of ``spec`` that is not done yet; returns one outcome per run.
@@ -108,6 +109,8 @@ def run_sweep(
         parallel: concurrent runs of the local backend.
         examples_dir: the ``examples/`` folder with the method scripts.
         timeout_s: a run that takes longer is stopped and marked failed.
+        only: run only the entries whose ``run_id`` contains every one of these substrings
+            (e.g. ``["Hopper-v5"]`` while the other task's expert is not shipped yet).
         progress: a progress bar over runs.
     """
     if backend not in ("local", "ray"):
@@ -117,7 +120,9 @@ def run_sweep(
     sweep_dir = Path(sweep_dir)
     sweep_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_text(json.dumps(spec.__dict__, indent=2, sort_keys=True, default=str), sweep_dir / "sweep.json")
-    runs = spec.runs()
+    runs = [r for r in spec.runs() if all(part in r.run_id for part in (only or []))]
+    if not runs:
+        raise ValueError(f"No run of sweep {spec.name!r} matches only={only}.")
     kwargs = {"examples_dir": str(examples_dir) if examples_dir else None, "timeout_s": timeout_s}
     bar = tqdm(total=len(runs), desc=f"sweep {spec.name}", disable=not progress)
     outcomes: list[RunOutcome] = []
