@@ -34,6 +34,7 @@ class RunRecord:
     eval_return: float | None = None
     frames: int = 0
     seconds: float = 0.0
+    command: list[str] = field(default_factory=list)
     steps: list[int] = field(default_factory=list)     # the evaluation curve
     returns: list[float] = field(default_factory=list)
     imitation_kl: float | None = None                  # normalised E_pi[KL(pi || pi_E)], if measured
@@ -66,8 +67,8 @@ def collect_runs(sweep_dir: str | os.PathLike) -> list[RunRecord]:
         steps, returns = _read_curve(run_dir / _CURVE)
         if (run_dir / DONE_FILE).exists():
             done = json.loads((run_dir / DONE_FILE).read_text())
-            records.append(RunRecord(spec, "done", done["eval_return"], done["frames"], done["seconds"], steps, returns,
-                                     done.get("imitation_kl_normalized")))
+            records.append(RunRecord(spec, "done", done["eval_return"], done["frames"], done["seconds"],
+                                     done.get("command", []), steps, returns, done.get("imitation_kl_normalized")))
         else:
             status = "failed" if (run_dir / FAILED_FILE).exists() else "pending"
             records.append(RunRecord(spec, status, steps=steps, returns=returns))
@@ -102,7 +103,8 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
                  threshold_fraction: float = 1.0, title: str | None = None, plots: bool = True) -> Path:
     """Writes the report of a sweep and returns the markdown file.
 
-    * ``runs.csv``: one row per run (status, final return, normalised score, frames, seconds).
+    * ``runs.csv``: one row per run (status, final return, normalised score, frames, seconds),
+      and ``commands.txt``: the exact command of every finished run.
     * ``table.md`` / ``table.csv``: per task, method and setting, the final deterministic
       evaluation return and the normalised score ``(R - R_random) / (R_expert - R_random)``
       (mean ± std over seeds, references from
@@ -139,6 +141,7 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
                  r.frames, f"{r.seconds:.0f}"] for r in records]
     atomic_write_text(_csv(["run", "status", "eval_return", "normalized_score", "frames", "seconds"], run_rows),
                       out_dir / "runs.csv")
+    atomic_write_text("".join(" ".join(r.command) + "\n" for r in records if r.command), out_dir / "commands.txt")
 
     groups: dict[tuple[str, str, str], list[RunRecord]] = defaultdict(list)
     for r in records:
@@ -221,8 +224,8 @@ def _provenance(sweep_dir: Path) -> str:
         commit = ""
     return (f"Report of `{sweep_dir}` written {datetime.now(timezone.utc):%Y-%m-%d %H:%M} UTC on "
             f"{platform.system()} {platform.machine()} ({os.cpu_count()} CPUs), Python {platform.python_version()}, "
-            f"torchrl-ndi commit {commit or 'unknown'}. Each run's exact command is in its `done.json`, "
-            "the sweep's spec in `sweep.json`.")
+            f"torchrl-ndi commit {commit or 'unknown'}. Every run's exact command is in `commands.txt` "
+            "beside this report (and in its folder's `done.json`).")
 
 
 def _plot_curves(env: str, groups: dict, out_dir: Path) -> Path | None:
