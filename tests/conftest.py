@@ -1,5 +1,9 @@
 from __future__ import annotations
 
+import os
+import subprocess
+from concurrent.futures import ThreadPoolExecutor
+
 import pytest
 import torch
 from tensordict import TensorDict
@@ -36,12 +40,25 @@ def point_reach_random_returns(episodes: int = 20) -> list[float]:
     return [env.rollout(50).get(("next", "reward")).sum().item() for _ in range(episodes)]
 
 
-def assert_beats_random(returns: list[float], random_returns: list[float]) -> None:
+def assert_beats_random(returns: list[float], random_returns: list[float], *, p_value: float = 1e-3) -> None:
     """Every seed beats the best random episode, the seed mean is 3 random stds above the random
-    mean, and the difference is significant (one-sided Welch's t-test, p < 1e-3)."""
+    mean, and the difference is significant (one-sided Welch's t-test, p < ``p_value``)."""
     from scipy import stats
 
     got, rand = torch.tensor(returns), torch.tensor(random_returns)
     assert got.min() > rand.max(), (returns, random_returns)
     assert got.mean() > rand.mean() + 3 * rand.std(), (returns, random_returns)
-    assert stats.ttest_ind(returns, random_returns, equal_var=False, alternative="greater").pvalue < 1e-3
+    assert stats.ttest_ind(returns, random_returns, equal_var=False, alternative="greater").pvalue < p_value
+
+
+def run_scripts(commands: list[list[str]], *, timeout: float = 900) -> list[subprocess.CompletedProcess]:
+    """Runs example-script commands (one per seed), as many at a time as there are cores, and
+    fails with the stderr tail of the first that fails. Pass ``threads=1`` in each command."""
+    def run(cmd):
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=timeout)
+
+    with ThreadPoolExecutor(max_workers=max(1, min(len(commands), os.cpu_count() or 1))) as pool:
+        procs = list(pool.map(run, commands))
+    for proc in procs:
+        assert proc.returncode == 0, proc.stderr[-3000:]
+    return procs

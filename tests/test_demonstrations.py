@@ -76,4 +76,4 @@ def test_bad_demonstrations_get_clear_errors(pool):
     with pytest.raises(ValueError, match="one batch dimension"):
         validate_transitions(pool.reshape(25, 50))
     with pytest.raises(ValueError, match="no built-in demonstrations"):
-        expert_demonstrations("Hopper-v5", num_trajectories=1, seed=0)
+        expert_demonstrations("Pendulum-v1", num_trajectories=1, seed=0)

@@ -10,7 +10,7 @@ import torch
 
 from torchrl_ndi.envs import POINT_REACH_ID
 
-from conftest import assert_beats_random, point_reach_random_returns
+from conftest import assert_beats_random, point_reach_random_returns, run_scripts
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = [
@@ -34,12 +34,11 @@ def _run_dir(tmp: Path, seed: int, exp: str) -> Path:
 @pytest.mark.slow
 def test_ndi_beats_random_policy_with_margin(tmp_path):
     seeds = [0, 1, 2]
-    ndi = []
-    for seed in seeds:
-        _run(tmp_path, f"seed={seed}", "sac.total_frames=2000", "eval.interval=1000", "eval.episodes=5",
-             "logger.exp_name=learn")
-        final = torch.load(_run_dir(tmp_path, seed, "learn") / "final_policy.pt", weights_only=True)
-        ndi.append(final["eval_return"])
+    run_scripts([[sys.executable, str(ROOT / "examples" / "ndi_sac.py"), f"logger.log_dir={tmp_path}", *SMALL,
+                  f"seed={seed}", "sac.total_frames=2000", "eval.interval=1000", "eval.episodes=5",
+                  "logger.exp_name=learn", "threads=1"] for seed in seeds])
+    ndi = [torch.load(_run_dir(tmp_path, seed, "learn") / "final_policy.pt", weights_only=True)["eval_return"]
+           for seed in seeds]
     assert_beats_random(ndi, point_reach_random_returns())
 
 
