@@ -82,13 +82,15 @@ def main() -> None:
             if run.settings["reward.lambda_f"] == lam:
                 per_seed.append(json.loads((Path(args.out) / run.run_id / "results.json").read_text())["rooms_visited_mean"])
         label = f"lambda_f = {lam:g}" + (" (policy entropy only)" if lam == 0 else " (SAELBO)")
-        rows.append((label, np.mean(per_seed), np.std(per_seed), len(per_seed), PAPER.get(lam, "")))
+        rows.append((label, np.mean(per_seed), np.std(per_seed), ", ".join(f"{v:.2f}" for v in per_seed),
+                     PAPER.get(lam, "")))
     n = args.episodes * len(args.seeds)
     rand = scripted_rooms(lambda t, rng: int(rng.integers(4)), n, seed=0)
     expert_actions = room_world_expert_actions()
     expert = scripted_rooms(lambda t, rng: expert_actions[t] if t < len(expert_actions) else 0, n, seed=0)
-    rows = [("random (uniform)", np.mean(rand), np.std(rand), n, PAPER["random"]), *rows,
-            ("expert (scripted, visits every room)", np.mean(expert), np.std(expert), n, PAPER["expert"])]
+    rows = [("random (uniform)", np.mean(rand), np.std(rand), f"{n} episodes", PAPER["random"]), *rows,
+            ("expert (scripted, visits every room)", np.mean(expert), np.std(expert), f"{n} episodes",
+             PAPER["expert"])]
 
     commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     lines = [
@@ -105,12 +107,11 @@ def main() -> None:
         f"{n} episodes. Rooms count the ten side rooms, not the start room (the paper's random row, 1.3, "
         "suggests it counts the start room too; its expert row, 10, suggests not).",
         "",
-        "| agent | rooms visited (ours) | units | paper |",
+        "| agent | rooms visited (ours) | per seed / episodes | paper |",
         "|---|---|---|---|",
     ]
-    for label, mean, std, count, paper in rows:
-        unit = "episodes" if label.startswith(("random", "expert")) else "seeds"
-        lines.append(f"| {label} | {mean:.2f} ± {std:.2f} | {count} {unit} | {paper} |")
+    for label, mean, std, detail, paper in rows:
+        lines.append(f"| {label} | {mean:.2f} ± {std:.2f} | {detail} | {paper} |")
     atomic_write_text("\n".join(lines) + "\n", Path(args.results))
     print("\n".join(lines))
 

@@ -7,6 +7,8 @@ the occupancy to spread, so it should visit more rooms (Table 4).
 """
 from __future__ import annotations
 
+from functools import lru_cache
+
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
@@ -20,6 +22,11 @@ _MOVES = np.array([[0, 1], [0, -1], [-1, 0], [1, 0]], dtype=np.int64)
 _ROOM = 5
 _ROOMS_PER_SIDE = 5
 _HALLWAY_Y = 2
+
+
+@lru_cache(maxsize=1)
+def _cell_rooms() -> dict[tuple[int, int], int]:
+    return room_world_layout()[0]
 
 
 def room_world_layout() -> tuple[dict[tuple[int, int], int], tuple[int, int], dict[int, tuple[int, int]]]:
@@ -63,7 +70,7 @@ def rooms_visited(positions) -> int:
         >>> rooms_visited([[2, 2], [8, 2], [8, 3], [8, 4]])
         1
     """
-    cells, _, _ = room_world_layout()
+    cells = _cell_rooms()  # built once: the metric runs on every collected batch
     rooms = set()
     for x, y in np.asarray(positions, dtype=np.float64).reshape(-1, 2):
         key = (int(round(x)), int(round(y)))
@@ -129,13 +136,6 @@ class RoomWorldEnv(gym.Env):
     def free_cells(self) -> np.ndarray:
         """Every cell the agent can occupy, ``[N, 2]`` float32 (to standardise a critic on)."""
         return np.array(sorted(self._cells), dtype=np.float32)
-
-    def room_of(self, cell) -> int:
-        """The room id of a cell (``0`` start, ``1..10`` rooms, ``-1`` pathway and doorways)."""
-        key = (int(round(float(cell[0]))), int(round(float(cell[1]))))
-        if key not in self._cells:
-            raise ValueError(f"{key} is not a free cell of Room World.")
-        return self._cells[key]
 
     def _info(self) -> dict:
         return {"rooms_visited": len(self._visited)}

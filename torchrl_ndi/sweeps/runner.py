@@ -59,7 +59,7 @@ def execute_run(run: RunSpec, sweep_dir: str | os.PathLike, *, examples_dir: str
             code, err = proc.returncode, proc.stderr
         except subprocess.TimeoutExpired as exc:
             code, err = -1, f"timed out after {timeout_s} s\n{exc.stderr or ''}"
-        out.write(err if isinstance(err, str) else "")
+        out.write(err)
     seconds = time.perf_counter() - start
     final = run_dir / "final_policy.pt"
     if code != 0 or not final.exists():
