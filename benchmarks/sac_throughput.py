@@ -22,7 +22,20 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-METHODS = ("sb3", "torchrl", "ndi")
+# Each TorchRL variant: (SAC loss implementation, matmul dtype, optimiser layout, lean collection policy,
+# NDI reward transforms, density reward cached at write time). The ndi-* rows add one change at a
+# time, from the loop as it was before the speed work (ndi-reference) to the default (ndi).
+VARIANTS = {
+    "torchrl": ("torchrl", None, "separate", False, False, False),
+    "sac-fast": ("fused", "bfloat16", "joint", True, False, False),
+    "ndi-reference": ("torchrl", None, "separate", False, True, False),
+    "ndi+cache": ("torchrl", None, "separate", False, True, True),
+    "ndi+fused": ("fused", "float32", "separate", False, True, True),
+    "ndi+bf16": ("fused", "bfloat16", "separate", False, True, True),
+    "ndi+joint": ("fused", "bfloat16", "joint", False, True, True),
+    "ndi": ("fused", "bfloat16", "joint", True, True, True),
+}
+METHODS = ("sb3", *VARIANTS)
 
 
 def _worker_sb3(args) -> float:
@@ -53,7 +66,7 @@ def _worker_sb3(args) -> float:
     return args.steps / (time.perf_counter() - clock.start)
 
 
-def _worker_torchrl(args, with_ndi: bool) -> float:
+def _worker_torchrl(args, variant: str) -> float:
     import torch
     from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
@@ -64,6 +77,7 @@ def _worker_torchrl(args, with_ndi: bool) -> float:
     from torchrl_ndi.training import SACUpdater, UpdateSchedule, fit_density, make_collector
     from torchrl_ndi.transforms import GaussianKernelCritic, density_reward_floor, ndi_reward
 
+    implementation, matmul_dtype, layout, lean_policy, with_ndi, cache = VARIANTS[variant]
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     env = make_env(args.env, seed=args.seed)
@@ -77,16 +91,18 @@ def _worker_torchrl(args, with_ndi: bool) -> float:
         fit_density(DensityNLLLoss(density), demos, epochs=1, progress=False)
         critic = GaussianKernelCritic(obs_dim)
         critic.fit_standardization(demos["observation"])
-        transform = ndi_reward(density, critic, lambda_f=0.005,
+        transform = ndi_reward(density, critic, lambda_f=0.005, cache_density_reward=cache,
                                reward_floor=density_reward_floor(density, demos, margin=20.0))
     actor = make_sac_actor(obs_spec, act_spec)
-    loss, target = make_sac_loss(actor, make_sac_qvalue(obs_spec, act_spec), action_spec=act_spec)
-    sac = SACUpdater(loss, target)
+    loss, target = make_sac_loss(actor, make_sac_qvalue(obs_spec, act_spec), action_spec=act_spec,
+                                 implementation=implementation, matmul_dtype=matmul_dtype)
+    sac = SACUpdater(loss, target, optimizer_layout=layout)
     rb = TensorDictReplayBuffer(storage=LazyTensorStorage(args.warmup + args.steps), batch_size=256,
                                 transform=transform)
     schedule = UpdateSchedule(utd_ratio=1.0, init_random_frames=args.warmup)
     collector = make_collector(env, actor, frames_done=0, total_frames=args.warmup + args.steps,
-                               frames_per_batch=args.frames_per_batch, init_random_frames=args.warmup, device="cpu")
+                               frames_per_batch=args.frames_per_batch, init_random_frames=args.warmup, device="cpu",
+                               lean_policy=lean_policy)
     frames, start = 0, None
     for data in collector:
         rb.extend(data.reshape(-1))
@@ -104,7 +120,7 @@ def _run_worker(args) -> None:
     if args.worker == "sb3":
         fps = _worker_sb3(args)
     else:
-        fps = _worker_torchrl(args, with_ndi=args.worker == "ndi")
+        fps = _worker_torchrl(args, args.worker)
     print(json.dumps({"method": args.worker, "fps": fps}))
 
 
@@ -175,14 +191,28 @@ def main() -> None:
         f"batch 256, 256 x 256 networks; TorchRL collector batches of {args.frames_per_batch} frames;"
         f" {args.repeats} interleaved repeats, each in its own process",
         "",
-        "| method | median env steps/s | runs | ratio to SB3 | ratio to plain TorchRL |",
-        "|---|---|---|---|---|",
+        "Variants (SAC loss, matmul dtype, optimiser layout, lean collection policy, NDI reward, density"
+        " reward cached at write time):",
+        "",
+        *[f"- `{m}`: {', '.join(str(x) for x in VARIANTS[m])}" for m in methods if m in VARIANTS],
+        "",
+        "Ratios are medians of the per-repeat ratios (each repeat runs every method back to back), so slow"
+        " drift of the shared machine cancels.",
+        "",
+        "| method | median env steps/s | runs | ratio to SB3 | ratio to plain TorchRL | ratio to sac-fast |",
+        "|---|---|---|---|---|---|",
     ]
+
+    def ratio(m: str, ref: str) -> str:
+        if ref not in methods:
+            return "n/a"
+        by_repeat = {(x["repeat"], x["method"]): x["fps"] for x in runs}
+        return f"{statistics.median(by_repeat[(r, m)] / by_repeat[(r, ref)] for r in range(args.repeats)):.2f}"
+
     for m in methods:
         fps = [f"{x['fps']:.1f}" for x in runs if x["method"] == m]
-        to_sb3 = f"{med[m] / med['sb3']:.2f}" if "sb3" in med else "n/a"
-        to_trl = f"{med[m] / med['torchrl']:.2f}" if "torchrl" in med else "n/a"
-        lines.append(f"| {m} | {med[m]:.1f} | {', '.join(fps)} | {to_sb3} | {to_trl} |")
+        lines.append(f"| {m} | {med[m]:.1f} | {', '.join(fps)} | {ratio(m, 'sb3')} | {ratio(m, 'torchrl')} "
+                     f"| {ratio(m, 'sac-fast')} |")
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
     out.with_suffix(".md").write_text("\n".join(lines) + "\n")

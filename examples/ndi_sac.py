@@ -96,7 +96,8 @@ def main(cfg: DictConfig) -> float:
     critic.fit_standardization(demos["observation"])
     floor = density_reward_floor(density, demos, margin=cfg.reward.floor_margin)
     reward_transform = ndi_reward(density, critic, lambda_f=cfg.reward.lambda_f, gamma=cfg.sac.gamma,
-                                  reward_floor=floor, absorbing_states=cfg.reward.absorbing_states)
+                                  reward_floor=floor, absorbing_states=cfg.reward.absorbing_states,
+                                  cache_density_reward=cfg.reward.cache_density)
 
     # ---- Environments, SAC agent and its loss ------------------------------------------------
     train_env = make_env(cfg.env.name, device=device, seed=cfg.seed)
@@ -105,9 +106,11 @@ def main(cfg: DictConfig) -> float:
     actor = make_sac_actor(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes), device=device)
     qvalue = make_sac_qvalue(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes), device=device)
     loss, target_updater = make_sac_loss(actor, qvalue, gamma=cfg.sac.gamma, tau=cfg.sac.tau,
-                                         action_spec=action_spec)
+                                         action_spec=action_spec,
+                                         implementation=cfg.sac.implementation, matmul_dtype=cfg.sac.matmul_dtype)
     sac = SACUpdater(loss, target_updater, actor_lr=cfg.sac.actor_lr, critic_lr=cfg.sac.critic_lr,
-                     alpha_lr=cfg.sac.alpha_lr)
+                     alpha_lr=cfg.sac.alpha_lr,
+                     optimizer_layout=cfg.sac.optimizer_layout)
     optimizers = sac.optimizers()
     if cfg.reward.critic == "learned":
         mi_loss = NWJCriticLoss(critic)
@@ -118,7 +121,7 @@ def main(cfg: DictConfig) -> float:
         fit_bc(actor, demos, epochs=cfg.bc_pretrain.epochs, lr=cfg.bc_pretrain.lr, patience=None,
                seed=cfg.seed, progress=cfg.progress)
 
-    # ---- Replay buffer: raw transitions in, NDI rewards computed at sample time ------------
+    # ---- Replay buffer: raw transitions in (log q stored beside them), NDI rewards at sample time
     replay_buffer = TensorDictReplayBuffer(
         storage=LazyTensorStorage(cfg.sac.buffer_size, device=device),
         batch_size=cfg.sac.batch_size,
@@ -138,7 +141,8 @@ def main(cfg: DictConfig) -> float:
     total = cfg.sac.total_frames
     collector = make_collector(train_env, actor, frames_done=frames, total_frames=total,
                                frames_per_batch=cfg.sac.frames_per_batch,
-                               init_random_frames=cfg.sac.init_random_frames, device=device)
+                               init_random_frames=cfg.sac.init_random_frames, device=device,
+                               lean_policy=cfg.sac.lean_policy)
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
     bar = tqdm(total=total, initial=frames, desc="NDI-SAC", disable=not cfg.progress)
     start, start_frames = time.perf_counter(), frames

@@ -91,9 +91,11 @@ def main(cfg: DictConfig) -> float:
     actor = make_sac_actor(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes), device=device)
     qvalue = make_sac_qvalue(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes), device=device)
     loss, target_updater = make_sac_loss(actor, qvalue, gamma=cfg.sac.gamma, tau=cfg.sac.tau,
-                                         action_spec=action_spec)
+                                         action_spec=action_spec,
+                                         implementation=cfg.sac.implementation, matmul_dtype=cfg.sac.matmul_dtype)
     sac = SACUpdater(loss, target_updater, actor_lr=cfg.sac.actor_lr, critic_lr=cfg.sac.critic_lr,
-                     alpha_lr=cfg.sac.alpha_lr)
+                     alpha_lr=cfg.sac.alpha_lr,
+                     optimizer_layout=cfg.sac.optimizer_layout)
     optimizers = sac.optimizers()
 
     # ---- Optional BC pre-training of the actor (Table 8) -------------------------------------
@@ -121,7 +123,8 @@ def main(cfg: DictConfig) -> float:
     total = cfg.sac.total_frames
     collector = make_collector(train_env, actor, frames_done=frames, total_frames=total,
                                frames_per_batch=cfg.sac.frames_per_batch,
-                               init_random_frames=cfg.sac.init_random_frames, device=device)
+                               init_random_frames=cfg.sac.init_random_frames, device=device,
+                               lean_policy=cfg.sac.lean_policy)
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
     bar = tqdm(total=total, initial=frames, desc="RED-SAC", disable=not cfg.progress)
     start, start_frames = time.perf_counter(), frames

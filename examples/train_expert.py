@@ -50,9 +50,11 @@ def main(cfg: DictConfig) -> float:
     hidden = tuple(cfg.sac.hidden_sizes)
     actor = make_sac_actor(obs_spec, action_spec, hidden_sizes=hidden, device=device)
     qvalue = make_sac_qvalue(obs_spec, action_spec, hidden_sizes=hidden, device=device)
-    loss, target_updater = make_sac_loss(actor, qvalue, gamma=cfg.sac.gamma, tau=cfg.sac.tau, action_spec=action_spec)
+    loss, target_updater = make_sac_loss(actor, qvalue, gamma=cfg.sac.gamma, tau=cfg.sac.tau, action_spec=action_spec,
+                                         implementation=cfg.sac.implementation, matmul_dtype=cfg.sac.matmul_dtype)
     sac = SACUpdater(loss, target_updater, actor_lr=cfg.sac.actor_lr, critic_lr=cfg.sac.critic_lr,
-                     alpha_lr=cfg.sac.alpha_lr)
+                     alpha_lr=cfg.sac.alpha_lr,
+                     optimizer_layout=cfg.sac.optimizer_layout)
     replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.sac.buffer_size, device=device),
                                            batch_size=cfg.sac.batch_size)
 
@@ -76,7 +78,8 @@ def main(cfg: DictConfig) -> float:
     total = cfg.sac.total_frames
     collector = make_collector(train_env, actor, frames_done=frames, total_frames=total,
                                frames_per_batch=cfg.sac.frames_per_batch,
-                               init_random_frames=cfg.sac.init_random_frames, device=device)
+                               init_random_frames=cfg.sac.init_random_frames, device=device,
+                               lean_policy=cfg.sac.lean_policy)
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=learning_starts)
     bar = tqdm(total=total, initial=frames, desc=f"SAC {cfg.env.name}", disable=not cfg.progress)
     start, start_frames = time.perf_counter(), frames

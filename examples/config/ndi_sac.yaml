@@ -26,6 +26,7 @@ reward:
   critic_lr: 3.0e-4     # learned critic
   floor_margin: 20.0    # log q floor = min expert log q - margin (nats)
   absorbing_states: true
+  cache_density: true   # log q computed once per transition, when it enters the replay buffer
 
 sac:
   total_frames: 20000
@@ -40,6 +41,10 @@ sac:
   critic_lr: 3.0e-4
   alpha_lr: 3.0e-4
   hidden_sizes: [256, 256]
+  implementation: fused    # fused: FusedSACLoss, SACLoss's losses as one pass of tensor code; torchrl: SACLoss itself
+  matmul_dtype: auto       # fused only: auto (bfloat16 where the device multiplies it natively), bfloat16, float32
+  optimizer_layout: joint  # joint: one Adam with three parameter groups; separate: three (runs checkpointed before 2026-12-13)
+  lean_policy: true        # collect with TanhNormalSampler (the actor's own draws, less overhead per step)
 
 bc_pretrain:            # Table 8: pre-train the actor with BC before phase 2 (paper: 100 epochs for NDI)
   epochs: 0             # 0 = off

@@ -17,6 +17,10 @@ sac:                    # Haarnoja et al. (2018) defaults
   critic_lr: 3.0e-4
   alpha_lr: 3.0e-4
   hidden_sizes: [256, 256]
+  implementation: fused    # fused: FusedSACLoss, SACLoss's losses as one pass of tensor code; torchrl: SACLoss itself
+  matmul_dtype: auto       # fused only: auto (bfloat16 where the device multiplies it natively), bfloat16, float32
+  optimizer_layout: joint  # joint: one Adam with three parameter groups; separate: three (runs checkpointed before 2026-12-13)
+  lean_policy: true        # collect with TanhNormalSampler (the actor's own draws, less overhead per step)
 
 eval:
   interval: 25000

@@ -14,6 +14,15 @@ from torchrl_ndi.agents.standardizer import Standardizer
 __all__ = ["make_sac_actor", "make_sac_qvalue", "make_sac_loss"]
 
 
+def _matmul_dtype(value: torch.dtype | str | None) -> torch.dtype | None:
+    names = {"auto": None, "bfloat16": torch.bfloat16, "float32": torch.float32}
+    if value is None or isinstance(value, torch.dtype):
+        return value
+    if value not in names:
+        raise ValueError(f"matmul_dtype must be one of {sorted(names)} or a torch dtype, got {value!r}.")
+    return names[value]
+
+
 def _flat_dim(spec: TensorSpec, name: str) -> int:
     if len(spec.shape) < 1:
         raise ValueError(f"The {name} spec must have at least one dimension, got shape {tuple(spec.shape)}.")
@@ -103,13 +112,46 @@ def make_sac_loss(
     alpha_init: float = 1.0,
     target_entropy: str | float = "auto",
     action_spec: TensorSpec | None = None,
+    implementation: str = "fused",
+    matmul_dtype: torch.dtype | str | None = None,
 ) -> tuple[SACLoss, SoftUpdate]:
-    """TorchRL's :class:`~torchrl.objectives.SACLoss` (v2: two Q-nets, no V-net) and its target updater.
+    """SAC's loss (v2: two Q-nets, no V-net) and its target updater.
 
     The entropy temperature is learned (``fixed_alpha=False``) towards ``target_entropy``
     (``"auto"``: minus the action size), as in SAC and in the paper's MaxOccEntRL phase.
+
+    Keyword Args:
+        gamma, tau, alpha_init, target_entropy, action_spec: as in TorchRL's ``SACLoss``.
+        implementation: ``"fused"`` (default): :class:`~torchrl_ndi.objectives.FusedSACLoss`,
+            the same losses computed as one pass of tensor code (1.5-2x the updates per second
+            on a 2-core CPU, see ``benchmarks/results/sac_throughput.md``); ``"torchrl"``:
+            TorchRL's :class:`~torchrl.objectives.SACLoss` itself (any network structure).
+        matmul_dtype: for ``"fused"``: ``"bfloat16"``, ``"float32"``, or ``None``/``"auto"``
+            (default: bfloat16 where the device multiplies it natively, see
+            :func:`~torchrl_ndi.objectives.default_matmul_dtype`). Must be left unset for
+            ``"torchrl"``, which runs in the parameters' dtype.
+
+    Examples:
+        >>> from torchrl.envs import GymEnv
+        >>> from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
+        >>> env = GymEnv("Pendulum-v1")
+        >>> o, a = env.observation_spec["observation"], env.action_spec
+        >>> loss, _ = make_sac_loss(make_sac_actor(o, a), make_sac_qvalue(o, a), action_spec=a,
+        ...                         matmul_dtype="float32")
+        >>> type(loss).__name__
+        'FusedSACLoss'
     """
-    loss = SACLoss(
+    if implementation not in ("fused", "torchrl"):
+        raise ValueError(f"implementation must be 'fused' or 'torchrl', got {implementation!r}.")
+    kwargs = {}
+    if implementation == "fused":
+        kwargs["matmul_dtype"] = _matmul_dtype(matmul_dtype)
+    elif matmul_dtype not in (None, "auto"):
+        raise ValueError(f"matmul_dtype={matmul_dtype!r} is only used by implementation='fused'; TorchRL's "
+                         "SACLoss runs in the parameters' dtype.")
+    from torchrl_ndi.objectives.fused_sac import FusedSACLoss  # here: objectives imports agents
+
+    loss = (FusedSACLoss if implementation == "fused" else SACLoss)(
         actor_network=actor,
         qvalue_network=qvalue,
         num_qvalue_nets=2,
@@ -119,6 +161,7 @@ def make_sac_loss(
         action_spec=action_spec,
         delay_qvalue=True,
         fixed_alpha=False,
+        **kwargs,
     )
     loss.make_value_estimator(gamma=gamma)
     return loss, SoftUpdate(loss, tau=tau)

@@ -1,5 +1,6 @@
 """Loss modules: density fitting (phase 1), the learned MI critic, and the baselines' losses."""
 from torchrl_ndi.objectives.density_nll import DensityNLLLoss
+from torchrl_ndi.objectives.fused_sac import FusedSACLoss, default_matmul_dtype
 from torchrl_ndi.objectives.gail import GAILDiscriminatorLoss
 from torchrl_ndi.objectives.gradient_penalty import interpolated_gradient_penalty
 from torchrl_ndi.objectives.red import REDPredictorLoss
@@ -11,5 +12,5 @@ from torchrl_ndi.objectives.score_matching import (
     SlicedScoreMatchingLoss,
 )
 
-__all__ = ["DensityNLLLoss", "GAILDiscriminatorLoss", "REDPredictorLoss", "NWJCriticLoss", "SlicedScoreMatchingLoss", "ScoreMatchingVariant", "ProjectionDistribution",
+__all__ = ["FusedSACLoss", "default_matmul_dtype", "DensityNLLLoss", "GAILDiscriminatorLoss", "REDPredictorLoss", "NWJCriticLoss", "SlicedScoreMatchingLoss", "ScoreMatchingVariant", "ProjectionDistribution",
            "ValueDICELoss", "orthogonal_regularization", "interpolated_gradient_penalty"]

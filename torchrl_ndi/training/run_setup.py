@@ -9,6 +9,7 @@ from torchrl.collectors import Collector
 from torchrl.envs import EnvBase
 from torchrl.record.loggers import Logger, get_logger
 
+from torchrl_ndi.agents.tanh_normal_sampler import TanhNormalSampler
 from torchrl_ndi.training.checkpoint import Checkpointer
 
 __all__ = ["resume_frames", "make_run_logger", "make_collector"]
@@ -52,15 +53,25 @@ def make_collector(
     frames_per_batch: int,
     init_random_frames: int,
     device: torch.device | str | None,
+    lean_policy: bool = True,
 ) -> Collector | list:
     """A TorchRL :class:`~torchrl.collectors.Collector` for the frames still to collect.
 
     After a resume, only ``total_frames - frames_done`` remain, and the random warm-up is
     shortened by what was already done. Returns an empty list when nothing remains, so
     the training loop simply does not run.
+
+    With ``lean_policy`` (default) a tanh-Gaussian actor collects through
+    :class:`~torchrl_ndi.agents.TanhNormalSampler` (the same actions, about 5x less time per
+    step); any other policy is used as it is. ``lean_policy=False`` always uses ``policy``.
     """
     if frames_done >= total_frames:
         return []
+    if lean_policy:
+        try:
+            policy = TanhNormalSampler(policy)
+        except ValueError:
+            pass  # not a make_sac_actor-style actor: collect with it as it is
     return Collector(
         env, policy, frames_per_batch=frames_per_batch, total_frames=total_frames - frames_done,
         init_random_frames=max(0, init_random_frames - frames_done), device=device,

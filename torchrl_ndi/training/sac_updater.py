@@ -22,6 +22,11 @@ class SACUpdater:
 
     Keyword Args:
         actor_lr, critic_lr, alpha_lr: Adam learning rates (SAC: ``3e-4`` each).
+        optimizer_layout: ``"separate"`` (default): three Adam optimisers (``actor_opt``,
+            ``critic_opt``, ``alpha_opt``), as in TorchRL's SAC example; ``"joint"``: one Adam
+            (``sac_opt``) with the three as parameter groups (same learning rates, same update
+            rule, one ``step`` call: less Python per update). Checkpoints name the optimisers,
+            so a run resumes only with the layout it was written with.
         adam_implementation: ``"fused"`` (default: one kernel per parameter group, the same
             update rule; 1.11x the SAC updates per second of the for-loop one, median of 6, on a
             2-core CPU: see
@@ -49,32 +54,61 @@ class SACUpdater:
         actor_lr: float = 3e-4,
         critic_lr: float = 3e-4,
         alpha_lr: float = 3e-4,
+        optimizer_layout: str = "separate",
         adam_implementation: str = "fused",
     ) -> None:
         options = {"fused": {"fused": True}, "foreach": {"foreach": True}, "for-loop": {"foreach": False}}
         if adam_implementation not in options:
             raise ValueError(f"adam_implementation must be one of {sorted(options)}, got {adam_implementation!r}.")
         kw = options[adam_implementation]
+        if optimizer_layout not in ("separate", "joint"):
+            raise ValueError(f"optimizer_layout must be 'separate' or 'joint', got {optimizer_layout!r}.")
+        groups = {
+            "actor_opt": ([*loss.actor_network_params.flatten_keys().values()], actor_lr, "loss_actor"),
+            "critic_opt": ([*loss.qvalue_network_params.flatten_keys().values()], critic_lr, "loss_qvalue"),
+        }
+        # a fixed temperature (``fixed_alpha=True``) is a buffer: nothing to step
+        if loss.log_alpha.requires_grad:
+            groups["alpha_opt"] = ([loss.log_alpha], alpha_lr, "loss_alpha")
         self.loss = loss
         self.target_updater = target_updater
-        self.actor_opt = torch.optim.Adam(loss.actor_network_params.flatten_keys().values(), lr=actor_lr, **kw)
-        self.critic_opt = torch.optim.Adam(loss.qvalue_network_params.flatten_keys().values(), lr=critic_lr, **kw)
-        # a fixed temperature (``fixed_alpha=True``) is a buffer: nothing to step
-        self.alpha_opt = torch.optim.Adam([loss.log_alpha], lr=alpha_lr, **kw) if loss.log_alpha.requires_grad else None
+        self.optimizer_layout = optimizer_layout
+        self._loss_keys = [key for _, _, key in groups.values()]
+        if optimizer_layout == "joint":
+            self._optimizers = {"sac_opt": torch.optim.Adam(
+                [{"params": params, "lr": lr} for params, lr, _ in groups.values()], **kw)}
+        else:
+            self._optimizers = {name: torch.optim.Adam(params, lr=lr, **kw) for name, (params, lr, _) in groups.items()}
+
+    @property
+    def actor_opt(self) -> torch.optim.Optimizer | None:
+        return self._optimizers.get("actor_opt")
+
+    @property
+    def critic_opt(self) -> torch.optim.Optimizer | None:
+        return self._optimizers.get("critic_opt")
+
+    @property
+    def alpha_opt(self) -> torch.optim.Optimizer | None:
+        return self._optimizers.get("alpha_opt")
 
     def optimizers(self) -> dict[str, torch.optim.Optimizer]:
         """The optimisers by name, for checkpointing."""
-        opts = {"actor_opt": self.actor_opt, "critic_opt": self.critic_opt, "alpha_opt": self.alpha_opt}
-        return {name: opt for name, opt in opts.items() if opt is not None}
+        return dict(self._optimizers)
 
     def step(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
-        """One update on ``batch``; returns the detached loss terms (tensors, no host sync)."""
+        """One update on ``batch``; returns the detached loss terms (tensors, no host sync).
+
+        The three losses touch disjoint parameters (the actor loss reads detached Q-parameters
+        and a detached temperature, the critic's target is computed without gradient, the
+        temperature loss reads a detached log-probability), so one backward pass of their sum
+        gives each optimiser exactly the gradient of its own loss.
+        """
         out = self.loss(batch)
-        for opt, key in ((self.actor_opt, "loss_actor"), (self.critic_opt, "loss_qvalue"), (self.alpha_opt, "loss_alpha")):
-            if opt is None:
-                continue
+        for opt in self._optimizers.values():
             opt.zero_grad(set_to_none=True)
-            out[key].backward()
+        sum(out[key] for key in self._loss_keys).backward()
+        for opt in self._optimizers.values():
             opt.step()
         self.target_updater.step()
         return {k: out[k].detach() for k in ("loss_actor", "loss_qvalue", "loss_alpha", "alpha", "entropy")}

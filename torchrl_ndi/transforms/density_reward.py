@@ -23,8 +23,9 @@ class DensityReward(RewardTermTransform):
     It works the three TorchRL ways:
 
     * on a replay buffer (``ReplayBuffer(transform=...)``): rewards are computed at
-      sample time from the stored, raw ``(observation, action)``, so they never go stale
-      and the stored data stays the env's;
+      sample time from the stored, raw ``(observation, action)``, and the stored data stays
+      the env's; with ``cache_key`` each transition's ``log q`` is computed once, when it is
+      written, and stored beside it (the density is frozen, so it cannot go stale);
     * on a :class:`~torchrl.envs.TransformedEnv`: ``_step`` reads the action of step ``t``
       and writes ``("next", out_key)``; the reward spec is updated;
     * inside :class:`~torchrl.envs.Compose`, e.g. followed by
@@ -46,6 +47,10 @@ class DensityReward(RewardTermTransform):
             the critic; see :class:`~torchrl_ndi.transforms.AbsorbingStateReward` for why the
             floor matters with early termination.
         clip_max: upper clip of ``log q``; ``None`` for none.
+        cache_key: on a replay buffer, store each transition's term here when it is written
+            and reuse it at sample time (the density is frozen, so it never goes stale; see
+            :class:`~torchrl_ndi.transforms.RewardTermTransform`). ``None`` (default) computes
+            it at sample time.
 
     Examples:
         >>> import torch
@@ -59,6 +64,8 @@ class DensityReward(RewardTermTransform):
         torch.Size([4, 1])
     """
 
+    per_transition = True
+
     def __init__(
         self,
         density: DensityModel,
@@ -70,12 +77,13 @@ class DensityReward(RewardTermTransform):
         scale: float = 1.0,
         clip_min: float | None = None,
         clip_max: float | None = None,
+        cache_key: NestedKey | None = None,
     ) -> None:
         if not isinstance(density, DensityModel):
             raise TypeError(f"density must be a DensityModel, got {type(density).__name__}.")
         if clip_min is not None and clip_max is not None and clip_min >= clip_max:
             raise ValueError(f"clip_min ({clip_min}) must be below clip_max ({clip_max}).")
-        super().__init__(in_keys=[observation_key, action_key], out_key=out_key, mode=mode)
+        super().__init__(in_keys=[observation_key, action_key], out_key=out_key, mode=mode, cache_key=cache_key)
         self.density = density.requires_grad_(False)
         self.density.eval()
         self.scale = float(scale)

@@ -36,6 +36,7 @@ def ndi_reward(
     gamma: float = 0.99,
     reward_floor: float | None = None,
     absorbing_states: bool = True,
+    cache_density_reward: bool = True,
 ) -> Compose:
     """``Compose(DensityReward, MIReward[, AbsorbingStateReward])``: the reward of NDI's phase 2.
 
@@ -54,6 +55,11 @@ def ndi_reward(
             (see :func:`density_reward_floor`); ``None`` for no clip.
         absorbing_states: add :class:`~torchrl_ndi.transforms.AbsorbingStateReward` (needs
             ``reward_floor``).
+        cache_density_reward: on a replay buffer, compute ``log q`` once per transition when it
+            is written (stored at ``("next", "density_reward")``) rather than at every sample;
+            the MI term, a statistic of the sampled batch, is always computed at sample time.
+            Default ``True``: the same rewards, at about 1/256 of the density's cost with batch
+            256 (``benchmarks/results/sac_throughput.md``).
 
     Examples:
         >>> from torchrl_ndi.density import MADE
@@ -63,7 +69,8 @@ def ndi_reward(
         ['DensityReward', 'MIReward', 'AbsorbingStateReward']
     """
     parts = [
-        DensityReward(density, clip_min=reward_floor),
+        DensityReward(density, clip_min=reward_floor,
+                      cache_key=("next", "density_reward") if cache_density_reward else None),
         MIReward(critic, lambda_f=lambda_f, gamma=gamma),
     ]
     if absorbing_states:

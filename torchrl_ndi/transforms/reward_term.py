@@ -72,16 +72,39 @@ class RewardTermTransform(Transform):
     :meth:`_step` inside a :class:`~torchrl.envs.TransformedEnv`, and a place in
     :class:`~torchrl.envs.Compose`. The output key gets an unbounded float reward spec.
 
+    A term that is a fixed function of the transition alone (``per_transition = True``: a
+    frozen density or predictor, not a batch statistic and not a model still in training) can
+    be computed once, when the transition is written to a replay buffer, instead of each time
+    it is sampled: give it a ``cache_key``. ``ReplayBuffer.extend`` calls the buffer
+    transform's ``inv``, which stores the term at ``cache_key`` beside the raw transition (the
+    env's reward is left as it is); at sample time the stored term is written to the reward
+    key instead of being recomputed. Rows without it (written before, or by another buffer)
+    are computed as usual. With batch 256 and one update per env step, each stored transition
+    is sampled about 256 times over a run, so this divides the term's cost by about that.
+
     Args:
         in_keys: the keys read (for TorchRL's bookkeeping and error messages).
         out_key: the reward entry, relative to ``"next"``.
         mode: :class:`RewardMode`.
+        cache_key: where a replay buffer stores the term at write time; ``None`` (default) to
+            compute it at sample time. Only for ``per_transition`` terms.
     """
 
-    def __init__(self, *, in_keys, out_key: NestedKey, mode: RewardMode | str) -> None:
+    per_transition: bool = False
+    """Whether :meth:`term` depends on the transition alone (so that it may be cached)."""
+
+    def __init__(self, *, in_keys, out_key: NestedKey, mode: RewardMode | str,
+                 cache_key: NestedKey | None = None) -> None:
         super().__init__(in_keys=in_keys, out_keys=[out_key])
+        if cache_key is not None and not self.per_transition:
+            raise ValueError(
+                f"{type(self).__name__} depends on more than the transition (a batch statistic or a "
+                "model still being trained), so its term cannot be cached at write time; use "
+                "cache_key=None."
+            )
         self.reward_key = out_key
         self.mode = RewardMode(mode)
+        self.cache_key = cache_key
 
     def term(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> torch.Tensor:
         """The reward term, shaped like the reward (``[..., 1]``)."""
@@ -103,7 +126,19 @@ class RewardTermTransform(Transform):
             raise KeyError(
                 f"{type(self).__name__} on a batch of transitions needs a 'next' sub-tensordict."
             )
-        self._write(next_tensordict, self.term(tensordict, next_tensordict))
+        term = None if self.cache_key is None else tensordict.get(self.cache_key, None)
+        if term is None:
+            term = self.term(tensordict, next_tensordict)
+        self._write(next_tensordict, term)
+        return tensordict
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        # ReplayBuffer.extend: store the term of a frozen, per-transition reward once. (On an env,
+        # ``inv`` sees the action input of a step, without "next": nothing to do.)
+        if self.cache_key is not None:
+            next_tensordict = tensordict.get("next", None)
+            if next_tensordict is not None:
+                tensordict.set(self.cache_key, self.term(tensordict, next_tensordict))
         return tensordict
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:

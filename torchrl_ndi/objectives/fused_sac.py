@@ -1,0 +1,206 @@
+"""SAC's losses computed in one pass of plain tensor code, optionally with bfloat16 matmuls."""
+from __future__ import annotations
+
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torch import nn
+from torchrl.modules import MLP
+from torchrl.objectives import SACLoss
+from torchrl.objectives.value import TD0Estimator
+
+from torchrl_ndi.agents.tanh_normal import flatten_layers, tanh_normal_actor_parts, tanh_normal_rsample
+
+__all__ = ["FusedSACLoss", "default_matmul_dtype"]
+
+_FALLBACK = "TorchRL's SACLoss (make_sac_loss(..., implementation='torchrl'))"
+
+
+def default_matmul_dtype(device: torch.device | str | None = None) -> torch.dtype:
+    """``torch.bfloat16`` where the device multiplies it natively, else ``torch.float32``.
+
+    On CPU that means oneDNN reports bfloat16 support (AVX-512 BF16 or AMX: a 256 x 256
+    bfloat16 matmul then runs about 3-5x faster than float32); on CUDA, a device of compute
+    capability 8.0 or newer.
+    """
+    device = torch.device("cpu" if device is None else device)
+    if device.type == "cuda":
+        return torch.bfloat16 if torch.cuda.is_bf16_supported(including_emulation=False) else torch.float32
+    if device.type == "cpu":
+        supported = torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported()
+        return torch.bfloat16 if supported else torch.float32
+    return torch.float32
+
+
+def _key(name: str, leaf: str) -> tuple[str, ...]:
+    return (*name.split("."), leaf)
+
+
+class FusedSACLoss(SACLoss):
+    """TorchRL's :class:`~torchrl.objectives.SACLoss` (v2), computed as one fused pass of tensor code.
+
+    The losses are those of ``SACLoss`` -- same parameters, target parameters, temperature,
+    keys and output entries (``loss_actor``, ``loss_qvalue``, ``loss_alpha``, ``alpha``,
+    ``entropy``, and the ``td_error`` priority written to the batch) -- and the same random
+    draws: with the same torch seed both give the same numbers to float32 rounding. What
+    changes is how they are computed:
+
+    * the actor runs once on the concatenated ``s_t`` and ``s_{t+1}`` rows;
+    * the Q-ensemble runs as batched matmuls (``baddbmm``) over its stacked parameters,
+      without ``vmap`` or tensordict traffic;
+    * the tanh-Gaussian sample and its log-probability are written out in closed form;
+    * optionally, every matmul runs in ``matmul_dtype`` (``torch.bfloat16``), with float32
+      parameters, optimiser state, losses and targets (mixed precision).
+
+    It is the fast path of NDI's SAC phase (Kim et al., "Imitation with Neural Density Models",
+    NeurIPS 2021) and of the SAC-based baselines: ``benchmarks/results/sac_throughput.md``
+    measures it, and ``tests/test_fused_sac.py`` checks it against ``SACLoss``.
+
+    Supported networks: an actor whose backbone is a chain of ``nn.Linear`` layers and
+    parameter-free modules ending in a
+    :class:`~tensordict.nn.NormalParamExtractor`, with a :class:`~torchrl.modules.TanhNormal`
+    distribution (as :func:`~torchrl_ndi.agents.make_sac_actor` builds), and a Q-network that
+    is a torchrl :class:`~torchrl.modules.MLP` over its ``in_keys`` (as
+    :func:`~torchrl_ndi.agents.make_sac_qvalue` builds); a TD(0) value estimator. Anything else
+    raises a ``ValueError`` that says to use ``SACLoss``.
+
+    Args:
+        actor_network: the tanh-Gaussian actor.
+        qvalue_network: the Q-network (duplicated ``num_qvalue_nets`` times, as in SACLoss).
+
+    Keyword Args:
+        matmul_dtype: dtype of the matmuls, ``torch.float32`` or ``torch.bfloat16``; ``None``
+            (default) for :func:`default_matmul_dtype` of the parameters' device.
+        **kwargs: every other :class:`~torchrl.objectives.SACLoss` keyword.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl.envs import GymEnv
+        >>> from torchrl_ndi.agents import make_sac_actor, make_sac_qvalue
+        >>> from torchrl_ndi.objectives import FusedSACLoss
+        >>> env = GymEnv("Pendulum-v1")
+        >>> o, a = env.observation_spec["observation"], env.action_spec
+        >>> loss = FusedSACLoss(make_sac_actor(o, a, hidden_sizes=(8,)), make_sac_qvalue(o, a, hidden_sizes=(8,)),
+        ...                     action_spec=a, matmul_dtype=torch.float32)
+        >>> loss.make_value_estimator(gamma=0.99)
+        >>> out = loss(env.rollout(4).reshape(-1))
+        >>> sorted(out.keys())
+        ['alpha', 'entropy', 'loss_actor', 'loss_alpha', 'loss_qvalue']
+    """
+
+    def __init__(self, actor_network, qvalue_network, *, matmul_dtype: torch.dtype | None = None, **kwargs) -> None:
+        super().__init__(actor_network, qvalue_network, **kwargs)
+        if self._version != 2:
+            raise ValueError("FusedSACLoss implements SAC v2 (no value network); drop value_network or use SACLoss.")
+        if self.skip_done_states:
+            raise ValueError("FusedSACLoss does not implement skip_done_states=True; use SACLoss.")
+        if matmul_dtype is not None and matmul_dtype not in (torch.float32, torch.bfloat16):
+            raise ValueError(f"matmul_dtype must be torch.float32 or torch.bfloat16, got {matmul_dtype}.")
+        self._matmul_dtype = matmul_dtype
+        self._parse_actor()
+        self._parse_qvalue()
+
+    # ---- network structure ------------------------------------------------------------------
+    def _parse_actor(self) -> None:
+        parts = tanh_normal_actor_parts(self.actor_network, fallback=_FALLBACK)
+        self._actor_in_key = parts.observation_key
+        self._actor_layers = [(_key(f"{parts.backbone_name}.{n}", "weight") if isinstance(m, nn.Linear) else None, m)
+                              for n, m in parts.layers]
+        affine = parts.affine()
+        self._has_affine = affine is not None
+        if affine is not None:
+            self.register_buffer("_action_mid", affine[0], persistent=False)
+            self.register_buffer("_action_half", affine[1], persistent=False)
+
+    def _parse_qvalue(self) -> None:
+        q = self.qvalue_network
+        mlp = getattr(q, "module", None)
+        if not isinstance(mlp, MLP):
+            raise ValueError("FusedSACLoss needs a Q-network whose module is a torchrl MLP (it concatenates the "
+                             f"in_keys {list(q.in_keys)}); use {_FALLBACK}.")
+        self._q_in_keys = list(q.in_keys)
+        self._q_layers = [(_key(f"module.{n}", "weight") if isinstance(m, nn.Linear) else None, m)
+                          for n, m in flatten_layers(mlp, "", "Q-network", _FALLBACK)]
+
+    @property
+    def matmul_dtype(self) -> torch.dtype:
+        """The dtype the matmuls run in."""
+        if self._matmul_dtype is None:
+            self._matmul_dtype = default_matmul_dtype(self.log_alpha.device)
+        return self._matmul_dtype
+
+    # ---- the networks as tensor code --------------------------------------------------------
+    def _actor_loc_scale(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        params, dt = self.actor_network_params, self.matmul_dtype
+        h = x
+        for key, layer in self._actor_layers[:-1]:
+            if key is None:
+                h = layer(h)
+            else:
+                bias_key = (*key[:-1], "bias")
+                bias = params.get(bias_key, None)
+                h = nn.functional.linear(h.to(dt), params.get(key).to(dt), None if bias is None else bias.to(dt))
+        return self._actor_layers[-1][1](h.float())
+
+    def _qvalues(self, inputs: torch.Tensor, params: TensorDictBase) -> torch.Tensor:
+        """``[num_qvalue_nets, B]`` Q-values of ``inputs`` (``[B, in]``) under stacked ``params``."""
+        dt = self.matmul_dtype
+        h = inputs.to(dt).unsqueeze(0).expand(self.num_qvalue_nets, *inputs.shape)
+        for key, layer in self._q_layers:
+            if key is None:
+                h = layer(h)
+                continue
+            weight = params.get(key).to(dt).transpose(-1, -2)
+            bias = params.get((*key[:-1], "bias"), None)
+            h = torch.bmm(h, weight) if bias is None else torch.baddbmm(bias.to(dt).unsqueeze(-2), h, weight)
+        return h.float().squeeze(-1)
+
+    def _sample(self, loc: torch.Tensor, scale: torch.Tensor, noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        affine = (self._action_mid, self._action_half) if self._has_affine else None
+        return tanh_normal_rsample(loc, scale, noise, affine)
+
+    # ---- the loss -------------------------------------------------------------------------------
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        estimator = self.value_estimator
+        if not isinstance(estimator, TD0Estimator):
+            raise ValueError(f"FusedSACLoss implements the TD(0) target; got {type(estimator).__name__}. "
+                             "Call make_value_estimator() with the default, or use SACLoss.")
+        keys = self.tensor_keys
+        obs = tensordict.get(self._actor_in_key)
+        next_td = tensordict.get("next")
+        next_obs = next_td.get(self._actor_in_key)
+        b = obs.shape[0]
+        if obs.ndim != 2:
+            raise ValueError(f"FusedSACLoss takes a flat batch [B, D] of transitions, got observations of shape "
+                             f"{tuple(obs.shape)}; reshape(-1) the batch first.")
+        loc, scale = self._actor_loc_scale(torch.cat([obs, next_obs]))
+        # the same draws as SACLoss: the next actions' noise first (target), then the current ones (actor)
+        noise_next = torch.empty_like(loc[b:]).normal_()
+        noise = torch.empty_like(loc[:b]).normal_()
+        action_pi, log_prob = self._sample(loc[:b], scale[:b], noise)
+        alpha = self._alpha
+
+        with torch.no_grad():
+            next_action, next_log_prob = self._sample(loc[b:].detach(), scale[b:].detach(), noise_next)
+            next_inputs = {self._actor_in_key: next_obs, keys.action: next_action}
+            next_q = self._qvalues(torch.cat([next_td.get(k) if k != keys.action else next_inputs[k]
+                                              for k in self._q_in_keys], -1), self.target_qvalue_network_params)
+            next_value = (next_q - alpha * next_log_prob).min(0)[0]
+            reward = next_td.get(keys.reward).reshape(b)
+            not_terminated = (~next_td.get(keys.terminated).reshape(b)).to(reward.dtype)
+            target = reward + estimator.gamma * not_terminated * next_value
+
+        q_inputs = [tensordict.get(k) for k in self._q_in_keys]
+        pred = self._qvalues(torch.cat(q_inputs, -1), self.qvalue_network_params)
+        action_index = self._q_in_keys.index(keys.action)
+        pi_inputs = q_inputs[:action_index] + [action_pi] + q_inputs[action_index + 1:]
+        min_q_pi = self._qvalues(torch.cat(pi_inputs, -1), self._cached_detached_qvalue_params).min(0)[0]
+
+        weights = self._maybe_get_priority_weight(tensordict)
+        loss_actor = self._reduce_loss(alpha * log_prob - min_q_pi, tensordict=tensordict, weights=weights)
+        loss_qvalue = self._reduce_loss((pred - target).pow(2).sum(0), tensordict=tensordict, weights=weights)
+        loss_alpha = self._reduce_loss(self._alpha_loss(log_prob=log_prob.detach()), tensordict=tensordict,
+                                       weights=weights)
+        tensordict.set(keys.priority, (pred - target).abs().detach().max(0)[0])
+        out = TensorDict({"loss_actor": loss_actor, "loss_qvalue": loss_qvalue, "loss_alpha": loss_alpha,
+                          "alpha": alpha, "entropy": -log_prob.detach().mean()}, batch_size=[])
+        return out
