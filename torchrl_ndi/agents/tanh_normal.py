@@ -69,7 +69,8 @@ def tanh_normal_actor_parts(actor: nn.Module, *, fallback: str) -> TanhNormalAct
     Raises:
         ValueError: the actor has another structure; the message says to use ``fallback``.
     """
-    parts = list(getattr(actor, "module", []))  # ProbabilisticActor: [TensorDictModule(backbone), distribution]
+    modules = getattr(actor, "module", None)  # ProbabilisticActor: [TensorDictModule(backbone), distribution]
+    parts = list(modules) if isinstance(modules, nn.ModuleList) else []
     if len(parts) != 2 or list(getattr(parts[0], "out_keys", [])) != ["loc", "scale"]:
         raise ValueError("The fast path needs a ProbabilisticActor with one module writing ('loc', 'scale'), "
                          f"as make_sac_actor builds; use {fallback}.")

@@ -102,7 +102,10 @@ class SweepSpec:
         seeds: seeds.
         grid: ``{override key: [values]}``, swept as a product (e.g. demonstrations,
             ``reward.lambda_f``, ``bc_pretrain.epochs``); a key a method's config lacks is
-            given only to methods listed in ``grid_methods[key]`` when that is set.
+            given only to methods listed in ``grid_methods[key]`` when that is set. A value
+            that is a mapping sets several overrides under its key at once, e.g.
+            ``{"sac": [{"implementation": "fused"}, {"implementation": "torchrl",
+            "lean_policy": False}]}``.
         grid_methods: ``{override key: [methods]}``: restricts a grid key to some methods.
         overrides: fixed overrides for every run (budgets, network sizes, ``threads``).
         method_overrides: ``{method: {key: value}}``, fixed per method.
@@ -167,7 +170,11 @@ class SweepSpec:
             overrides = {**self.overrides, **self.method_overrides.get(method, {})}
             for env in self.envs:
                 for values in itertools.product(*(self.grid[k] for k in keys)):
-                    settings = dict(zip(keys, values))
+                    settings = {}
+                    for key, value in zip(keys, values):
+                        # a mapping bundles overrides under its key: {sac: [{implementation: torchrl, ...}]}
+                        settings.update({f"{key}.{k}": v for k, v in value.items()} if isinstance(value, dict)
+                                        else {key: value})
                     for seed in self.seeds:
                         out.append(RunSpec(method, env, int(seed), settings, overrides))
         return out
