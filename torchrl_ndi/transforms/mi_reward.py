@@ -38,7 +38,6 @@ def mi_reward_terms(
     Returns:
         ``r_f`` of shape ``[B]``.
     """
-    joint = critic(states, next_states)
     if marginal_states is None:
         b = states.shape[0]
         if b < 2:
@@ -46,11 +45,14 @@ def mi_reward_terms(
                 "The MI reward estimates its marginal expectations from the other transitions of "
                 f"the batch, which needs at least 2 transitions; got {b}."
             )
-        exp_f = critic.pairwise(states, next_states).exp()  # [j, i] = exp f(s_j, s'_i)
+        f = critic.pairwise(states, next_states)  # [j, i] = f(s_j, s'_i)
+        joint = f.diagonal()  # f(s_i, s'_i)
+        exp_f = f.exp()
         diag = exp_f.diagonal()
         over_states = (exp_f.sum(0) - diag) / (b - 1)  # E_{s~}[exp f(s~, s'_i)]
         over_next = (exp_f.sum(1) - diag) / (b - 1)  # E_{s~'}[exp f(s_i, s~')]
     else:
+        joint = critic(states, next_states)
         over_states = critic.pairwise(marginal_states, next_states).exp().mean(0)
         over_next = critic.pairwise(states, marginal_next_states).exp().mean(-1)
     return gamma * joint - (gamma / math.e) * (over_states + over_next)
