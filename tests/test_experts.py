@@ -117,19 +117,26 @@ def test_shipped_fixture_expert_is_far_above_random():
     assert torch.unique(demos["trajectory"]).numel() == 4
 
 
-@pytest.mark.skipif("Hopper-v5" not in available_experts(), reason="no shipped Hopper-v5 expert")
-def test_shipped_hopper_expert_and_demonstrations():
-    manifest = ExpertManifest.read(expert_directory("Hopper-v5"))
-    demos = load_expert_demonstrations("Hopper-v5", num_trajectories=2, seed=3)  # checksums verified
-    again = load_expert_demonstrations("Hopper-v5", num_trajectories=2, seed=3)
+SHIPPED = {"Hopper-v5": (11, 3), "Walker2d-v5": (17, 6)}
+
+
+@pytest.mark.parametrize("env_id", sorted(SHIPPED))
+def test_shipped_mujoco_expert_and_demonstrations(env_id):
+    if env_id not in available_experts():
+        pytest.skip(f"no shipped {env_id} expert")
+    obs_dim, act_dim = SHIPPED[env_id]
+    manifest = ExpertManifest.read(expert_directory(env_id))
+    assert manifest.num_trajectories >= 25 and manifest.evaluation_episodes >= 10
+    demos = load_expert_demonstrations(env_id, num_trajectories=2, seed=3)  # checksums verified
+    again = load_expert_demonstrations(env_id, num_trajectories=2, seed=3)
     assert torch.equal(demos["observation"], again["observation"])  # sub-sampling by seed repeats
-    assert demos.shape == (2000,) and demos["observation"].shape[-1] == 11 and demos["action"].shape[-1] == 3
+    assert demos.shape == (2000,) and demos["observation"].shape[-1] == obs_dim and demos["action"].shape[-1] == act_dim
     assert demos["observation"].dtype == torch.float32 and demos["next", "terminated"].dtype == torch.bool
     per_trajectory = [demos["next", "reward"][demos["trajectory"] == t].sum().item()
                       for t in torch.unique(demos["trajectory"])]
     assert min(per_trajectory) > manifest.expert_return_mean - 4 * manifest.expert_return_std - 1.0
     # the shipped policy on a short rollout: far above the random policy's whole-episode return
-    env = make_env("Hopper-v5", seed=7)
-    short = evaluate_policy(env, load_expert_policy("Hopper-v5"), num_episodes=1, max_steps=200)
+    env = make_env(env_id, seed=7)
+    short = evaluate_policy(env, load_expert_policy(env_id), num_episodes=1, max_steps=200)
     assert short.lengths.item() == 200
     assert short.mean_return > manifest.random_return_mean + 20 * manifest.random_return_std
