@@ -21,8 +21,13 @@ from torchrl_ndi.sweeps.report import collect_runs, write_report
 ROOT = Path(__file__).resolve().parents[1]
 
 
+NAMES = ("reference", "fast float32", "fast")
+
+
 def _path_name(setting: str) -> str:
-    return "fast" if "sac.implementation=fused" in setting else "reference"
+    if "sac.implementation=fused" not in setting:
+        return "reference"
+    return "fast float32" if "sac.matmul_dtype=float32" in setting else "fast"
 
 
 def main() -> None:
@@ -34,39 +39,47 @@ def main() -> None:
     write_report(args.sweep_dir, out_dir=out, title="Fast SAC path vs reference path: NDI + MADE, Hopper-v5")
 
     runs = [r for r in collect_runs(args.sweep_dir) if r.status == "done"]
-    paths = {name: [r for r in runs if _path_name(r.spec.setting_name) == name] for name in ("reference", "fast")}
-    if not all(paths.values()):
-        raise SystemExit(f"need finished runs of both paths, got { {k: len(v) for k, v in paths.items()} }")
+    paths = {name: [r for r in runs if _path_name(r.spec.setting_name) == name] for name in NAMES}
+    paths = {name: rs for name, rs in paths.items() if rs}
+    if "reference" not in paths or len(paths) < 2:
+        raise SystemExit(f"need finished runs of the reference and a fast path, got { {k: len(v) for k, v in paths.items()} }")
     steps = sorted(set.intersection(*(set(r.steps) for r in runs)))
     lines = ["# Fast SAC path vs reference path (issue 6)", "",
              f"Sweep `{args.sweep_dir}` (`benchmarks/tiers/fast_path_equivalence.yaml`); runs, commands and "
              "provenance are in `table.md` and `commands.txt` beside this file.", "",
              "- reference: TorchRL's `SACLoss`, three Adam optimisers, the actor itself as the collection policy",
-             "- fast: `FusedSACLoss` with bfloat16 matmuls, one Adam with three groups, `TanhNormalSampler`", "",
+             "- fast: `FusedSACLoss` with bfloat16 matmuls (float32 output layers), one Adam with three groups, "
+             "`TanhNormalSampler` (the default)",
+             "- fast float32: the same with float32 matmuls", "",
              "Both store `log q` at write time (the same numbers as computing it at sample time). "
              "Each run used 1 torch thread, one run at a time beside one other 1-thread job.", "",
-             "| env steps | reference: mean [min, max] | fast: mean [min, max] |", "|---|---|---|"]
+             "| env steps | " + " | ".join(f"{n}: mean [min, max]" for n in paths) + " |",
+             "|---|" + "---|" * len(paths)]
     for step in steps:
         cells = []
-        for name in ("reference", "fast"):
+        for name in paths:
             values = [dict(zip(r.steps, r.returns))[step] for r in paths[name]]
             cells.append(f"{statistics.mean(values):.1f} [{min(values):.1f}, {max(values):.1f}]")
-        lines.append(f"| {step} | {cells[0]} | {cells[1]} |")
-    final = {name: [r.eval_return for r in rs] for name, rs in paths.items()}
-    area = {name: [statistics.mean(r.returns) for r in rs] for name, rs in paths.items()}
-    seconds = {name: [r.seconds for r in rs] for name, rs in paths.items()}
-    p_final = stats.ttest_ind(final["fast"], final["reference"], equal_var=False).pvalue
-    p_area = stats.ttest_ind(area["fast"], area["reference"], equal_var=False).pvalue
-    lines += ["", "| | reference | fast |", "|---|---|---|",
-              f"| final return per seed | {', '.join(f'{x:.1f}' for x in final['reference'])} "
-              f"| {', '.join(f'{x:.1f}' for x in final['fast'])} |",
-              f"| mean of each run's curve | {', '.join(f'{x:.1f}' for x in area['reference'])} "
-              f"| {', '.join(f'{x:.1f}' for x in area['fast'])} |",
-              f"| wall time per run (s) | {', '.join(f'{x:.0f}' for x in seconds['reference'])} "
-              f"| {', '.join(f'{x:.0f}' for x in seconds['fast'])} |", "",
-              f"Welch two-sided p-value, final returns: {p_final:.2f}; curve means: {p_area:.2f}. "
-              f"Median wall time ratio reference / fast: "
-              f"{statistics.median(seconds['reference']) / statistics.median(seconds['fast']):.2f}."]
+        lines.append(f"| {step} | " + " | ".join(cells) + " |")
+    rows = {"final return per seed": {n: [r.eval_return for r in rs] for n, rs in paths.items()},
+            "mean of each run's curve": {n: [statistics.mean(r.returns) for r in rs] for n, rs in paths.items()},
+            "wall time per run (s)": {n: [r.seconds for r in rs] for n, rs in paths.items()}}
+    lines += ["", "| | " + " | ".join(paths) + " |", "|---|" + "---|" * len(paths)]
+    for label, by_path in rows.items():
+        digits = 0 if label.startswith("wall") else 1
+        lines.append(f"| {label} | " + " | ".join(", ".join(f"{x:.{digits}f}" for x in by_path[n]) for n in paths) + " |")
+    lines.append("")
+    ref_time = statistics.median(rows["wall time per run (s)"]["reference"])
+    for name in paths:
+        if name == "reference":
+            continue
+        p_final = stats.ttest_ind(rows["final return per seed"][name], rows["final return per seed"]["reference"],
+                                  equal_var=False).pvalue
+        p_area = stats.ttest_ind(rows["mean of each run's curve"][name], rows["mean of each run's curve"]["reference"],
+                                 equal_var=False).pvalue
+        lines.append(f"- {name} vs reference: Welch two-sided p = {p_final:.2f} (final returns), {p_area:.2f} (curve "
+                     f"means); median wall time, reference / {name}: "
+                     f"{ref_time / statistics.median(rows['wall time per run (s)'][name]):.2f}")
     (out / "equivalence.md").write_text("\n".join(lines) + "\n")
     print("\n".join(lines))
 

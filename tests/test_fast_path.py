@@ -273,3 +273,22 @@ def test_fused_loss_runs_on_cuda():
     updater = SACUpdater(loss, target, optimizer_layout="joint")
     out = updater.step(_batch().to("cuda"))
     assert all(torch.isfinite(v).all() for v in out.values())
+
+
+def test_bfloat16_keeps_large_q_values_precise():
+    # Q of about 300 (Hopper's scale): a bfloat16 output would be rounded to steps of 2, the size of a
+    # reward; the fused loss keeps output layers in float32, so the TD errors stay within a few hundredths
+    _, fused32 = _losses(torch.float32)
+    with torch.no_grad():
+        fused32.qvalue_network_params["module", "4", "bias"].fill_(300.0)
+        fused32.target_qvalue_network_params["module", "4", "bias"].fill_(300.0)
+    _, fused16 = _losses(torch.bfloat16)
+    fused16.load_state_dict(fused32.state_dict())
+    errors, data = [], _batch(256)
+    for loss in (fused32, fused16):
+        batch = data.clone()
+        torch.manual_seed(9)
+        loss(batch)
+        errors.append(batch["td_error"])
+    assert errors[0].mean() > 1.0  # the targets do differ from the predictions
+    assert (errors[0] - errors[1]).abs().max() < 0.1

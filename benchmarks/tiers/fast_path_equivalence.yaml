@@ -1,7 +1,7 @@
 # The fast path against the reference path on a short NDI run (issue 6: "learning is not traded for speed").
 # Same settings as the short tier's NDI + MADE rows on Hopper-v5 (1 demonstration, 25k env steps, 3 seeds).
 # fast: the defaults since 2026-12-13 (FusedSACLoss with bfloat16 matmuls, one Adam, TanhNormalSampler,
-# log q cached at write time); reference: TorchRL's SACLoss with the others switched back. The cached log q is
+# log q cached at write time); fast float32: the same with float32 matmuls; reference: TorchRL's SACLoss with the others switched back. The cached log q is
 # the same number as the one computed at sample time (tests/test_fast_path.py), so both keep it on.
 #   python -m torchrl_ndi.sweeps run benchmarks/tiers/fast_path_equivalence.yaml --out runs/sweeps/equivalence
 #   python benchmarks/fast_path_equivalence.py runs/sweeps/equivalence
@@ -13,6 +13,7 @@ threshold_fraction: 1.0
 grid:
   sac:
     - {implementation: fused, matmul_dtype: auto, optimizer_layout: joint, lean_policy: true}
+    - {implementation: fused, matmul_dtype: float32, optimizer_layout: joint, lean_policy: true}
     - {implementation: torchrl, optimizer_layout: separate, lean_policy: false}
 overrides:
   progress: false

@@ -48,8 +48,11 @@ class FusedSACLoss(SACLoss):
     * the Q-ensemble runs as batched matmuls (``baddbmm``) over its stacked parameters,
       without ``vmap`` or tensordict traffic;
     * the tanh-Gaussian sample and its log-probability are written out in closed form;
-    * optionally, every matmul runs in ``matmul_dtype`` (``torch.bfloat16``), with float32
-      parameters, optimiser state, losses and targets (mixed precision).
+    * optionally, the matmuls of the input and hidden layers run in ``matmul_dtype``
+      (``torch.bfloat16``), with float32 output layers, parameters, optimiser state, losses and
+      targets (mixed precision). The output layers stay in float32 because a bfloat16 Q-value
+      keeps 8 significant bits: at a Q of 300 that is a step of 1-2, the size of a reward, which
+      TD learning cannot afford.
 
     It is the fast path of NDI's SAC phase (Kim et al., "Imitation with Neural Density Models",
     NeurIPS 2021) and of the SAC-based baselines: ``benchmarks/results/sac_throughput.md``
@@ -105,6 +108,7 @@ class FusedSACLoss(SACLoss):
         self._actor_in_key = parts.observation_key
         self._actor_layers = [(_key(f"{parts.backbone_name}.{n}", "weight") if isinstance(m, nn.Linear) else None, m)
                               for n, m in parts.layers]
+        self._actor_output_key = [key for key, _ in self._actor_layers if key is not None][-1]
         affine = parts.affine()
         self._has_affine = affine is not None
         if affine is not None:
@@ -120,6 +124,7 @@ class FusedSACLoss(SACLoss):
         self._q_in_keys = list(q.in_keys)
         self._q_layers = [(_key(f"module.{n}", "weight") if isinstance(m, nn.Linear) else None, m)
                           for n, m in flatten_layers(mlp, "", "Q-network", _FALLBACK)]
+        self._q_output_key = [key for key, _ in self._q_layers if key is not None][-1]
 
     @property
     def matmul_dtype(self) -> torch.dtype:
@@ -130,25 +135,26 @@ class FusedSACLoss(SACLoss):
 
     # ---- the networks as tensor code --------------------------------------------------------
     def _actor_loc_scale(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        params, dt = self.actor_network_params, self.matmul_dtype
+        params = self.actor_network_params
         h = x
         for key, layer in self._actor_layers[:-1]:
             if key is None:
                 h = layer(h)
             else:
-                bias_key = (*key[:-1], "bias")
-                bias = params.get(bias_key, None)
+                dt = torch.float32 if key == self._actor_output_key else self.matmul_dtype
+                bias = params.get((*key[:-1], "bias"), None)
                 h = nn.functional.linear(h.to(dt), params.get(key).to(dt), None if bias is None else bias.to(dt))
         return self._actor_layers[-1][1](h.float())
 
     def _qvalues(self, inputs: torch.Tensor, params: TensorDictBase) -> torch.Tensor:
         """``[num_qvalue_nets, B]`` Q-values of ``inputs`` (``[B, in]``) under stacked ``params``."""
-        dt = self.matmul_dtype
-        h = inputs.to(dt).unsqueeze(0).expand(self.num_qvalue_nets, *inputs.shape)
+        h = inputs.unsqueeze(0).expand(self.num_qvalue_nets, *inputs.shape)
         for key, layer in self._q_layers:
             if key is None:
                 h = layer(h)
                 continue
+            dt = torch.float32 if key == self._q_output_key else self.matmul_dtype
+            h = h.to(dt)
             weight = params.get(key).to(dt).transpose(-1, -2)
             bias = params.get((*key[:-1], "bias"), None)
             h = torch.bmm(h, weight) if bias is None else torch.baddbmm(bias.to(dt).unsqueeze(-2), h, weight)
