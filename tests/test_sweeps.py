@@ -48,14 +48,14 @@ def test_spec_expands_the_product_and_rejects_bad_specs(tmp_path):
 def test_a_mapping_grid_value_sets_several_overrides_at_once(tmp_path):
     spec = SweepSpec.from_yaml(ROOT / "benchmarks" / "tiers" / "fast_path_equivalence.yaml")
     runs = spec.runs()
-    assert len(runs) == 3 * 3
+    assert len(runs) == 3 * 6
     reference = [r for r in runs if r.settings.get("sac.implementation") == "torchrl"]
-    assert len(reference) == 3
+    assert len(reference) == 6
     assert reference[0].settings == {"sac.implementation": "torchrl", "sac.optimizer_layout": "separate",
                                      "sac.lean_policy": False}
     cmd = reference[0].command("python", tmp_path, ROOT / "examples")
     assert "sac.lean_policy=false" in cmd and "sac.optimizer_layout=separate" in cmd
-    assert len({r.run_id for r in runs}) == 9
+    assert len({r.run_id for r in runs}) == 18
 
 
 def _fake_run(root: Path, method: str, seed: int, final: float, curve: list[tuple[int, float]]) -> None:

@@ -4,11 +4,13 @@
 # log q cached at write time); fast float32: the same with float32 matmuls; reference: TorchRL's SACLoss with the others switched back. The cached log q is
 # the same number as the one computed at sample time (tests/test_fast_path.py), so both keep it on.
 #   python -m torchrl_ndi.sweeps run benchmarks/tiers/fast_path_equivalence.yaml --out runs/sweeps/equivalence
+# The committed results ran fast float32 for seeds 0-2 only: seeds 3-5 were added with
+# --only torchrl and --only matmul_dty-162761c29d (the folder hash of the default fast path).
 #   python benchmarks/fast_path_equivalence.py runs/sweeps/equivalence
 name: fast_path_equivalence
 methods: [ndi]
 envs: [Hopper-v5]
-seeds: [0, 1, 2]
+seeds: [0, 1, 2, 3, 4, 5]
 threshold_fraction: 1.0
 grid:
   sac:
