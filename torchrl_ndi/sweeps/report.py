@@ -238,7 +238,7 @@ def _plot_curves(env: str, groups: dict, out_dir: Path) -> Path | None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    fig, ax = plt.subplots(figsize=(6.4, 4.0 + 0.18 * len(groups)))
     drawn = False
     for (_, method, setting), runs in sorted(groups.items()):
         label = method if setting == "default" else f"{method} ({setting})"
@@ -260,7 +260,8 @@ def _plot_curves(env: str, groups: dict, out_dir: Path) -> Path | None:
     ax.set_xlabel("env steps")
     ax.set_ylabel("evaluation return")
     ax.set_title(f"{env}: mean over seeds, band = min to max")
-    ax.legend(fontsize=7)
+    # below the axes: long setting names would cover the curves
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.15), ncol=1, frameon=False)
     fig.tight_layout()
     path = out_dir / f"curves_{env.replace('/', '-')}.png"
     tmp = path.with_suffix(".tmp.png")
