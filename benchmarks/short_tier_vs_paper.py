@@ -65,7 +65,7 @@ def main() -> None:
                 spread = statistics.pstdev(scores) if len(scores) > 1 else 0.0
                 cells.append(f"{statistics.mean(scores):.2f} ± {spread:.2f} ({len(scores)})")
             else:
-                cells.append("not run")
+                cells.append("not run yet")
             paper = PAPER_TABLE_2.get(env)
             cells.append("n/a" if paper is None else
                          f"{(paper[row] - paper['random']) / (paper['expert'] - paper['random']):.2f}")
