@@ -117,7 +117,7 @@ def test_shipped_fixture_expert_is_far_above_random():
     assert torch.unique(demos["trajectory"]).numel() == 4
 
 
-SHIPPED = {"Hopper-v5": (11, 3), "Walker2d-v5": (17, 6)}
+SHIPPED = {"Hopper-v5": (11, 3), "Walker2d-v5": (17, 6), "HalfCheetah-v5": (17, 6)}
 
 
 @pytest.mark.parametrize("env_id", sorted(SHIPPED))
@@ -139,4 +139,6 @@ def test_shipped_mujoco_expert_and_demonstrations(env_id):
     env = make_env(env_id, seed=7)
     short = evaluate_policy(env, load_expert_policy(env_id), num_episodes=1, max_steps=200)
     assert short.lengths.item() == 200
-    assert short.mean_return > manifest.random_return_mean + 20 * manifest.random_return_std
+    # (200 of 1000 steps: a tenth of the expert's gap over random, and well clear of random's spread)
+    gap = manifest.expert_return_mean - manifest.random_return_mean
+    assert short.mean_return > manifest.random_return_mean + max(0.1 * gap, 5 * manifest.random_return_std)
