@@ -6,7 +6,7 @@
 Writes the sweep's standard report (table, curves, commands) and ``equivalence.md``: the evaluation
 return of each path at every evaluation step (mean, lowest and highest seed), a two-sided Welch
 t-test of the final returns and of each run's mean over its curve, and each run's wall time.
-The two paths run the same seeds with the same settings in the same sweep, one run at a time.
+The paths run the same seeds with the same settings in the same sweep, 1 torch thread per run.
 """
 from __future__ import annotations
 
@@ -52,7 +52,8 @@ def main() -> None:
              "`TanhNormalSampler` (the default)",
              "- fast float32: the same with float32 matmuls", "",
              "Both store `log q` at write time (the same numbers as computing it at sample time). "
-             "Each run used 1 torch thread, one run at a time beside one other 1-thread job.", "",
+             "Each run used 1 torch thread beside one other 1-thread job (another run of this sweep or an "
+             "expert's training), so wall times compare the paths under the same load.", "",
              "| env steps | " + " | ".join(f"{n}: mean [min, max]" for n in paths) + " |",
              "|---|" + "---|" * len(paths)]
     for step in steps:

@@ -55,10 +55,11 @@ def main() -> None:
              __doc__.split("\n\n", 2)[2].strip(), "",
              f"Sweep: `{args.sweep_dir}`; the runs' commands are in `commands.txt` beside the sweep's report.", "",
              header, "|---|" + "---|---|" * len(envs)]
+    refs = {env: reference_returns(env) for env in envs}
     for row in ORDER:
         cells = []
         for env in envs:
-            ref = reference_returns(env)
+            ref = refs[env]
             returns = [r.eval_return for r in runs if r.spec.env == env and _row_name(r.spec.method, r.spec.setting_name) == row]
             if returns:
                 scores = normalized_score(returns, random_return=ref.random_mean, expert_return=ref.expert_mean).tolist()

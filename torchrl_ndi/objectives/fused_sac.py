@@ -160,6 +160,11 @@ class FusedSACLoss(SACLoss):
             h = torch.bmm(h, weight) if bias is None else torch.baddbmm(bias.to(dt).unsqueeze(-2), h, weight)
         return h.float().squeeze(-1)
 
+    def _q_input(self, tensordict: TensorDictBase, action: torch.Tensor) -> torch.Tensor:
+        """The Q-network's input: its ``in_keys`` read from ``tensordict``, in order, with ``action`` for the action."""
+        action_key = self.tensor_keys.action
+        return torch.cat([action if k == action_key else tensordict.get(k) for k in self._q_in_keys], -1)
+
     def _sample(self, loc: torch.Tensor, scale: torch.Tensor, noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         affine = (self._action_mid, self._action_half) if self._has_affine else None
         return tanh_normal_rsample(loc, scale, noise, affine)
@@ -187,26 +192,22 @@ class FusedSACLoss(SACLoss):
 
         with torch.no_grad():
             next_action, next_log_prob = self._sample(loc[b:].detach(), scale[b:].detach(), noise_next)
-            next_inputs = {self._actor_in_key: next_obs, keys.action: next_action}
-            next_q = self._qvalues(torch.cat([next_td.get(k) if k != keys.action else next_inputs[k]
-                                              for k in self._q_in_keys], -1), self.target_qvalue_network_params)
+            next_q = self._qvalues(self._q_input(next_td, next_action), self.target_qvalue_network_params)
             next_value = (next_q - alpha * next_log_prob).min(0)[0]
             reward = next_td.get(keys.reward).reshape(b)
             not_terminated = (~next_td.get(keys.terminated).reshape(b)).to(reward.dtype)
             target = reward + estimator.gamma * not_terminated * next_value
 
-        q_inputs = [tensordict.get(k) for k in self._q_in_keys]
-        pred = self._qvalues(torch.cat(q_inputs, -1), self.qvalue_network_params)
-        action_index = self._q_in_keys.index(keys.action)
-        pi_inputs = q_inputs[:action_index] + [action_pi] + q_inputs[action_index + 1:]
-        min_q_pi = self._qvalues(torch.cat(pi_inputs, -1), self._cached_detached_qvalue_params).min(0)[0]
+        td_error = self._qvalues(self._q_input(tensordict, tensordict.get(keys.action)),
+                                 self.qvalue_network_params) - target
+        min_q_pi = self._qvalues(self._q_input(tensordict, action_pi), self._cached_detached_qvalue_params).min(0)[0]
 
         weights = self._maybe_get_priority_weight(tensordict)
         loss_actor = self._reduce_loss(alpha * log_prob - min_q_pi, tensordict=tensordict, weights=weights)
-        loss_qvalue = self._reduce_loss((pred - target).pow(2).sum(0), tensordict=tensordict, weights=weights)
+        loss_qvalue = self._reduce_loss(td_error.pow(2).sum(0), tensordict=tensordict, weights=weights)
         loss_alpha = self._reduce_loss(self._alpha_loss(log_prob=log_prob.detach()), tensordict=tensordict,
                                        weights=weights)
-        tensordict.set(keys.priority, (pred - target).abs().detach().max(0)[0])
+        tensordict.set(keys.priority, td_error.abs().detach().max(0)[0])
         out = TensorDict({"loss_actor": loss_actor, "loss_qvalue": loss_qvalue, "loss_alpha": loss_alpha,
                           "alpha": alpha, "entropy": -log_prob.detach().mean()}, batch_size=[])
         return out

@@ -62,8 +62,8 @@ def make_collector(
     the training loop simply does not run.
 
     With ``lean_policy`` (default) a tanh-Gaussian actor collects through
-    :class:`~torchrl_ndi.agents.TanhNormalSampler` (the same actions, about 5x less time per
-    step); any other policy is used as it is. ``lean_policy=False`` always uses ``policy``.
+    :class:`~torchrl_ndi.agents.TanhNormalSampler` (the same actions in less than half the
+    time per step); any other policy is used as it is. ``lean_policy=False`` always uses ``policy``.
     """
     if frames_done >= total_frames:
         return []

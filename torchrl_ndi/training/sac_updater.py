@@ -72,7 +72,6 @@ class SACUpdater:
             groups["alpha_opt"] = ([loss.log_alpha], alpha_lr, "loss_alpha")
         self.loss = loss
         self.target_updater = target_updater
-        self.optimizer_layout = optimizer_layout
         self._loss_keys = [key for _, _, key in groups.values()]
         if optimizer_layout == "joint":
             self._optimizers = {"sac_opt": torch.optim.Adam(
