@@ -72,7 +72,8 @@ def main(cfg: DictConfig) -> float:
     obs_spec, action_spec = train_env.observation_spec["observation"], train_env.action_spec
     actor = make_sac_actor(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes), device=device,
                            observation_standardizer=Standardizer.from_data(demos["observation"]))
-    nu = StateActionMLP(obs_dim, act_dim, hidden_sizes=tuple(vd.nu_hidden_sizes), output_bias=False).to(device)
+    nu = StateActionMLP(obs_dim, act_dim, hidden_sizes=tuple(vd.nu_hidden_sizes), output_bias=False,
+                        matmul_dtype=vd.nu_matmul_dtype).to(device)
     nu.fit_standardization(demos["observation"], demos["action"], standardize_action=False)
     if vd.orthogonal_init:
         orthogonal_init_(actor)

@@ -13,7 +13,9 @@ from torchrl.objectives import DiscreteSACLoss, SACLoss
 
 from conftest import make_batch
 from torchrl_ndi.agents import (
+    StateActionMLP,
     TanhNormalSampler,
+    default_matmul_dtype,
     make_discrete_sac_actor,
     make_discrete_sac_qvalue,
     make_sac_actor,
@@ -21,7 +23,7 @@ from torchrl_ndi.agents import (
     make_sac_qvalue,
 )
 from torchrl_ndi.density import MADE
-from torchrl_ndi.objectives import FusedSACLoss, default_matmul_dtype
+from torchrl_ndi.objectives import FusedSACLoss
 from torchrl_ndi.training import ReplayBufferState, SACUpdater
 from torchrl_ndi.transforms import DensityReward, GaussianKernelCritic, MIReward, RewardTermTransform, ndi_reward
 
@@ -292,3 +294,64 @@ def test_bfloat16_keeps_large_q_values_precise():
         errors.append(batch["td_error"])
     assert errors[0].mean() > 1.0  # the targets do differ from the predictions
     assert (errors[0] - errors[1]).abs().max() < 0.1
+
+
+def _nu_pair(**kwargs):
+    torch.manual_seed(3)
+    nu32 = StateActionMLP(OBS, ACT, hidden_sizes=(64, 64), **kwargs)
+    nu16 = StateActionMLP(OBS, ACT, hidden_sizes=(64, 64), matmul_dtype="bfloat16", **kwargs)
+    nu16.load_state_dict(nu32.state_dict())  # the same parameters and buffers: checkpoints carry over
+    return nu32, nu16
+
+
+def test_state_action_mlp_bfloat16_hidden_layers_float32_output():
+    nu32, nu16 = _nu_pair()
+    obs, act = torch.randn(512, OBS) * 3, torch.rand(512, ACT) * 2 - 1
+    assert torch.equal(nu32(obs, act), nu32.net((torch.cat([obs, act], -1) - nu32.loc) / nu32.scale))
+    y32, y16 = nu32(obs, act), nu16(obs, act)
+    assert y16.dtype == torch.float32 and nu16.matmul_dtype == torch.bfloat16
+    assert (y32 - y16).abs().max() <= 0.05 * y32.abs().max()
+    # a large output (bias 300): the residual nu(x) - gamma nu(x') keeps its precision because the
+    # output layer multiplies in float32; a bfloat16 output would round 300 to steps of 2
+    with torch.no_grad():
+        for net in (nu32, nu16):
+            net.net[-1].bias.fill_(300.0)
+    nxt = torch.randn(512, OBS) * 3
+    r32 = nu32(obs, act) - 0.99 * nu32(nxt, act)
+    r16 = nu16(obs, act) - 0.99 * nu16(nxt, act)
+    assert (r32 - r16).abs().max() < 0.05
+    with pytest.raises(ValueError, match="matmul_dtype must be one of"):
+        StateActionMLP(OBS, ACT, matmul_dtype="float16")
+
+
+def test_value_dice_with_bfloat16_nu_stays_close_to_float32():
+    from torchrl_ndi.objectives import ValueDICELoss
+
+    nu32, nu16 = _nu_pair(output_bias=False)
+    obs_spec, act_spec = _specs()
+    torch.manual_seed(4)
+    actor = make_sac_actor(obs_spec, act_spec, hidden_sizes=(32,))
+
+    def batch(n, seed):
+        g = torch.Generator().manual_seed(seed)
+        nxt = TensorDict(observation=torch.randn(n, OBS, generator=g),
+                         terminated=torch.rand(n, 1, generator=g) < 0.05)
+        return TensorDict(observation=torch.randn(n, OBS, generator=g), action=torch.rand(n, ACT, generator=g) * 2 - 1,
+                          next=nxt, batch_size=[n])
+
+    td = batch(256, 0)
+    td["expert"] = batch(256, 1)
+    results = []
+    for nu in (nu32, nu16):
+        loss = ValueDICELoss(nu, actor)
+        torch.manual_seed(5)  # the same actions and interpolates in both
+        out = loss(td.clone())
+        total = sum(v for k, v in out.items() if k.startswith("loss_"))
+        grads = torch.autograd.grad(total, [*nu.parameters()])  # includes the penalty's double backward
+        results.append(({k: v.detach() for k, v in out.items() if k.startswith("loss_")}, grads))
+    (out32, g32), (out16, g16) = results
+    for key in out32:
+        assert abs(out32[key] - out16[key]) <= 0.02 * abs(out32[key]) + 1e-3, key
+    for a, b in zip(g32, g16):
+        assert torch.isfinite(b).all()
+        assert (a - b).norm() <= 0.05 * a.norm() + 1e-4

@@ -9,18 +9,10 @@ from torchrl.envs.utils import ExplorationType
 from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SACLoss, SoftUpdate
 
+from torchrl_ndi.agents.matmul_dtype import parse_matmul_dtype
 from torchrl_ndi.agents.standardizer import Standardizer
 
 __all__ = ["make_sac_actor", "make_sac_qvalue", "make_sac_loss"]
-
-
-def _matmul_dtype(value: torch.dtype | str | None) -> torch.dtype | None:
-    names = {"auto": None, "bfloat16": torch.bfloat16, "float32": torch.float32}
-    if value is None or isinstance(value, torch.dtype):
-        return value
-    if value not in names:
-        raise ValueError(f"matmul_dtype must be one of {sorted(names)} or a torch dtype, got {value!r}.")
-    return names[value]
 
 
 def _flat_dim(spec: TensorSpec, name: str) -> int:
@@ -129,7 +121,7 @@ def make_sac_loss(
             TorchRL's :class:`~torchrl.objectives.SACLoss` itself (any network structure).
         matmul_dtype: for ``"fused"``: ``"bfloat16"``, ``"float32"``, or ``None``/``"auto"``
             (default: bfloat16 where the device multiplies it natively, see
-            :func:`~torchrl_ndi.objectives.default_matmul_dtype`). Must be left unset for
+            :func:`~torchrl_ndi.agents.default_matmul_dtype`). Must be left unset for
             ``"torchrl"``, which runs in the parameters' dtype.
 
     Examples:
@@ -146,7 +138,7 @@ def make_sac_loss(
         raise ValueError(f"implementation must be 'fused' or 'torchrl', got {implementation!r}.")
     kwargs = {}
     if implementation == "fused":
-        kwargs["matmul_dtype"] = _matmul_dtype(matmul_dtype)
+        kwargs["matmul_dtype"] = parse_matmul_dtype(matmul_dtype)
     elif matmul_dtype not in (None, "auto"):
         raise ValueError(f"matmul_dtype={matmul_dtype!r} is only used by implementation='fused'; TorchRL's "
                          "SACLoss runs in the parameters' dtype.")

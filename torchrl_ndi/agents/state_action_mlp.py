@@ -4,6 +4,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from torchrl_ndi.agents.matmul_dtype import default_matmul_dtype, parse_matmul_dtype
 from torchrl_ndi.density.base import check_hidden_sizes
 
 __all__ = ["StateActionMLP"]
@@ -26,6 +27,15 @@ class StateActionMLP(nn.Module):
         activation: activation class. Default ``nn.ReLU``.
         output_bias: whether the last layer has a bias. Default ``True`` (ValueDICE's ``nu``
             has none).
+        matmul_dtype: dtype of the input and hidden layers' matmuls: ``"float32"`` (default,
+            plain ``nn.Linear``), ``"bfloat16"``, or ``"auto"`` (bfloat16 where the parameters'
+            device multiplies it natively, see
+            :func:`~torchrl_ndi.agents.default_matmul_dtype`). Parameters, standardisation and
+            the output layer stay float32 (the output is float32 in every mode), as in
+            :class:`~torchrl_ndi.objectives.FusedSACLoss`: a bfloat16 output would round
+            ``nu(s, a) - gamma nu(s', a')`` or a logit to 3 significant digits. bfloat16 cuts
+            ValueDICE's update time (``benchmarks/results/value_dice_update.md``); it is opt-in
+            because its effect on learning has not been measured yet.
 
     Examples:
         >>> import torch
@@ -44,8 +54,10 @@ class StateActionMLP(nn.Module):
         hidden_sizes: tuple[int, ...] = (256, 256),
         activation: type[nn.Module] = nn.ReLU,
         output_bias: bool = True,
+        matmul_dtype: torch.dtype | str = "float32",
     ) -> None:
         super().__init__()
+        self._matmul_dtype = parse_matmul_dtype(matmul_dtype)
         self.observation_dim, self.action_dim = int(observation_dim), int(action_dim)
         self.out_features = int(out_features)
         layers: list[nn.Module] = []
@@ -83,5 +95,23 @@ class StateActionMLP(nn.Module):
             )
         return torch.cat([observation, action], dim=-1)
 
+    @property
+    def matmul_dtype(self) -> torch.dtype:
+        """The dtype the input and hidden layers multiply in (``"auto"`` resolved on the parameters' device)."""
+        if self._matmul_dtype is None:
+            self._matmul_dtype = default_matmul_dtype(self.loc.device)
+        return self._matmul_dtype
+
     def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        return self.net((self._concat(observation, action) - self.loc) / self.scale)
+        x = (self._concat(observation, action) - self.loc) / self.scale
+        dtype = self.matmul_dtype
+        if dtype == torch.float32:
+            return self.net(x)
+        *hidden, output = self.net
+        for layer in hidden:
+            if isinstance(layer, nn.Linear):
+                bias = None if layer.bias is None else layer.bias.to(dtype)
+                x = nn.functional.linear(x.to(dtype), layer.weight.to(dtype), bias)
+            else:
+                x = layer(x)
+        return output(x.float())

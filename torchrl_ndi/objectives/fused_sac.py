@@ -8,27 +8,12 @@ from torchrl.modules import MLP
 from torchrl.objectives import SACLoss
 from torchrl.objectives.value import TD0Estimator
 
+from torchrl_ndi.agents.matmul_dtype import default_matmul_dtype, parse_matmul_dtype
 from torchrl_ndi.agents.tanh_normal import flatten_layers, tanh_normal_actor_parts, tanh_normal_rsample
 
-__all__ = ["FusedSACLoss", "default_matmul_dtype"]
+__all__ = ["FusedSACLoss"]
 
 _FALLBACK = "TorchRL's SACLoss (make_sac_loss(..., implementation='torchrl'))"
-
-
-def default_matmul_dtype(device: torch.device | str | None = None) -> torch.dtype:
-    """``torch.bfloat16`` where the device multiplies it natively, else ``torch.float32``.
-
-    On CPU that means oneDNN reports bfloat16 support (AVX-512 BF16 or AMX: a 256 x 256
-    bfloat16 matmul then runs about 3-5x faster than float32); on CUDA, a device of compute
-    capability 8.0 or newer.
-    """
-    device = torch.device("cpu" if device is None else device)
-    if device.type == "cuda":
-        return torch.bfloat16 if torch.cuda.is_bf16_supported(including_emulation=False) else torch.float32
-    if device.type == "cpu":
-        supported = torch.backends.mkldnn.is_available() and torch.ops.mkldnn._is_mkldnn_bf16_supported()
-        return torch.bfloat16 if supported else torch.float32
-    return torch.float32
 
 
 def _key(name: str, leaf: str) -> tuple[str, ...]:
@@ -96,9 +81,7 @@ class FusedSACLoss(SACLoss):
             raise ValueError("FusedSACLoss implements SAC v2 (no value network); drop value_network or use SACLoss.")
         if self.skip_done_states:
             raise ValueError("FusedSACLoss does not implement skip_done_states=True; use SACLoss.")
-        if matmul_dtype is not None and matmul_dtype not in (torch.float32, torch.bfloat16):
-            raise ValueError(f"matmul_dtype must be torch.float32 or torch.bfloat16, got {matmul_dtype}.")
-        self._matmul_dtype = matmul_dtype
+        self._matmul_dtype = parse_matmul_dtype(matmul_dtype)
         self._parse_actor()
         self._parse_qvalue()
 
