@@ -30,6 +30,7 @@ from torchrl_ndi.objectives import ValueDICELoss
 ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = ("float32", "bfloat16")
 WARMUP = 20
+DEFAULT_OUT = str(ROOT / "benchmarks" / "results" / "value_dice_update.md")
 
 
 def _updates_per_second(dtype: str, batches: list[TensorDict], obs_spec, act_spec, states: torch.Tensor) -> float:
@@ -62,7 +63,7 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=5)
     p.add_argument("--updates", type=int, default=60)
     p.add_argument("--threads", type=int, default=2)
-    p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "value_dice_update.md"))
+    p.add_argument("--out", default=DEFAULT_OUT)
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     env = make_env(args.env, seed=0)
@@ -88,7 +89,7 @@ def main() -> None:
         f"# ValueDICE updates per second by nu's matmul dtype ({args.env} sizes, batch 256 + 256, 256 x 256)",
         "",
         f"- command: `python benchmarks/value_dice_update.py --repeats {args.repeats} --updates {args.updates} "
-        f"--threads {args.threads}`",
+        f"--threads {args.threads}{'' if args.out == DEFAULT_OUT else ' --out ' + args.out}`",
         f"- {args.threads} torch threads, torch {torch.__version__}, "
         f"bfloat16 natively supported: {torch.ops.mkldnn._is_mkldnn_bf16_supported()}; date "
         f"{dt.datetime.now(dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}; commit {commit}",
