@@ -57,7 +57,7 @@ def _gram_penalty(layers: list[nn.Linear], coef: float, owner: str) -> torch.Ten
     terms = []
     for layer in layers:
         gram = layer.weight @ layer.weight.T
-        off_diagonal = gram * (1 - torch.eye(gram.shape[0], device=gram.device, dtype=gram.dtype))
+        off_diagonal = gram - torch.diag_embed(gram.diagonal())  # = gram * (1 - I), exactly, without building I
         terms.append(off_diagonal.square().sum())
     return coef * torch.stack(terms).sum()
 
