@@ -26,6 +26,7 @@ from torchrl_ndi.agents import Standardizer, StateActionMLP, make_sac_actor
 from torchrl_ndi.atomic_io import atomic_write_text
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.objectives import ValueDICELoss
+from torchrl_ndi.training import ValueDICEUpdater
 
 ROOT = Path(__file__).resolve().parents[1]
 VARIANTS = ("float32", "bfloat16")
@@ -37,17 +38,7 @@ def _updates_per_second(dtype: str, batches: list[TensorDict], obs_spec, act_spe
     torch.manual_seed(0)
     actor = make_sac_actor(obs_spec, act_spec, observation_standardizer=Standardizer.from_data(states))
     nu = StateActionMLP(obs_spec.shape[-1], act_spec.shape[-1], output_bias=False, matmul_dtype=dtype)
-    loss = ValueDICELoss(nu, actor)
-    nu_opt = torch.optim.Adam(loss.nu_parameters(), lr=1e-3)
-    actor_opt = torch.optim.Adam(actor.parameters(), lr=1e-5)
-
-    def update(batch: TensorDict) -> None:
-        out = loss(batch)
-        nu_opt.zero_grad(set_to_none=True)
-        actor_opt.zero_grad(set_to_none=True)
-        sum(v for k, v in out.items() if k.startswith("loss_")).backward()
-        nu_opt.step()
-        actor_opt.step()
+    update = ValueDICEUpdater(ValueDICELoss(nu, actor)).step
 
     for batch in batches[:WARMUP]:  # warm-up (oneDNN builds its kernels on first use), not timed
         update(batch)

@@ -37,6 +37,7 @@ from torchrl_ndi.training import (
     Checkpointer,
     ReplayBufferState,
     UpdateSchedule,
+    ValueDICEUpdater,
     finish_run,
     fit_bc,
     is_due,
@@ -82,8 +83,7 @@ def main(cfg: DictConfig) -> float:
                          gradient_penalty=vd.gradient_penalty, orthogonal_regularization=vd.orthogonal_regularization,
                          expert_absorbing_transitions=vd.expert_absorbing_transitions,
                          replay_absorbing_transitions=vd.replay_absorbing_transitions)
-    nu_opt = torch.optim.Adam(loss.nu_parameters(), lr=vd.nu_lr)
-    actor_opt = torch.optim.Adam(actor.parameters(), lr=vd.actor_lr)
+    updater = ValueDICEUpdater(loss, nu_lr=vd.nu_lr, actor_lr=vd.actor_lr)  # one Adam per player
     behaviour = make_gaussian_exploration_policy(actor, action_spec, sigma=vd.exploration_sigma)
     replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.sac.buffer_size, device=device),
                                            batch_size=cfg.sac.batch_size)
@@ -97,8 +97,8 @@ def main(cfg: DictConfig) -> float:
     evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps,
                                     path=run_dir / "best_policy.pt", select_by="return")
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
-    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "nu_opt": nu_opt,
-                "actor_opt": actor_opt, "evaluator": evaluator}
+    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), **updater.optimizers(),
+                "evaluator": evaluator}
     frames = resume_frames(checkpointer, stateful, resume=cfg.checkpoint.resume, env=train_env, seed=cfg.seed)
     logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True))
 
@@ -119,13 +119,8 @@ def main(cfg: DictConfig) -> float:
         for _ in range(schedule.updates(frames=frames, new_frames=data.numel())):
             batch = replay_buffer.sample()
             batch["expert"] = expert_buffer.sample()
-            out = loss(batch)
-            nu_opt.zero_grad(set_to_none=True)
-            actor_opt.zero_grad(set_to_none=True)
-            sum(v for k, v in out.items() if k.startswith("loss_")).backward()
-            nu_opt.step()
-            actor_opt.step()
-            metrics = {f"train/{k}": v.detach() for k, v in out.items()}  # the last update's values
+            out = updater.step(batch)  # one backward of the summed loss_* terms, then both Adam steps
+            metrics = {f"train/{k}": v for k, v in out.items()}  # the last update's values
 
         if is_due(frames, cfg.eval.interval, data.numel(), total):
             result, eval_metrics = evaluator.evaluate(frames)

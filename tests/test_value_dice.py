@@ -158,3 +158,38 @@ def test_gaussian_exploration_is_the_mode_plus_clipped_noise():
     assert abs(noise.std().item() - 0.1) < 0.01 and abs(noise.mean().item()) < 0.01
     with pytest.raises(ValueError, match="sigma"):
         make_gaussian_exploration_policy(actor, spec, sigma=0.0)
+
+
+def test_value_dice_updater_steps_both_players_as_the_summed_backward_does():
+    from torchrl_ndi.training import ValueDICEUpdater
+
+    def make():
+        torch.manual_seed(0)
+        actor = make_sac_actor(Bounded(-1, 1, (OBS,)), Bounded(-1, 1, (ACT,)), hidden_sizes=(16,))
+        return ValueDICELoss(StateActionMLP(OBS, ACT, hidden_sizes=(16,)), actor)
+
+    batch = _batch()
+    by_hand, loss = make(), make()
+    nu_opt = torch.optim.Adam(by_hand.nu_parameters(), lr=1e-3)
+    actor_opt = torch.optim.Adam(by_hand.actor_network.parameters(), lr=1e-5)
+    torch.manual_seed(1)
+    out = by_hand(batch.clone())
+    sum(v for k, v in out.items() if k.startswith("loss_")).backward()
+    nu_opt.step()
+    actor_opt.step()
+    updater = ValueDICEUpdater(loss, nu_lr=1e-3, actor_lr=1e-5)
+    torch.manual_seed(1)
+    metrics = updater.step(batch.clone())
+    assert not any(v.requires_grad for v in metrics.values())
+    before = make()
+    for a, b, c in zip(by_hand.parameters(), loss.parameters(), before.parameters()):
+        torch.testing.assert_close(a, b)
+    # both players moved
+    assert any(not torch.equal(a, c) for a, c in zip(loss.nu_network.parameters(), before.nu_network.parameters()))
+    assert any(not torch.equal(a, c) for a, c in zip(loss.actor_network.parameters(),
+                                                     before.actor_network.parameters()))
+    assert sorted(updater.optimizers()) == ["actor_opt", "nu_opt"]
+    with pytest.raises(TypeError, match="ValueDICELoss"):
+        ValueDICEUpdater(object())
+    with pytest.raises(ValueError, match="nu_lr"):
+        ValueDICEUpdater(loss, nu_lr=0.0)

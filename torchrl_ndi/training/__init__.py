@@ -9,5 +9,6 @@ from torchrl_ndi.training.run_setup import make_collector, make_run_logger, resu
 from torchrl_ndi.training.sac_updater import SACUpdater
 from torchrl_ndi.training.saturation import SaturationStopper
 from torchrl_ndi.training.supervised import FitResult, fit_loss_module, split_data
+from torchrl_ndi.training.value_dice_updater import ValueDICEUpdater
 
-__all__ = ["BestPolicyEvaluator", "UpdateSchedule", "is_due", "Checkpointer", "ReplayBufferState", "FitResult", "fit_loss_module", "split_data", "EvaluationResult", "SACUpdater", "SaturationStopper", "evaluate_policy", "finish_run", "fit_bc", "fit_density", "make_collector", "make_run_logger", "resume_frames"]
+__all__ = ["BestPolicyEvaluator", "UpdateSchedule", "is_due", "Checkpointer", "ReplayBufferState", "FitResult", "fit_loss_module", "split_data", "EvaluationResult", "SACUpdater", "ValueDICEUpdater", "SaturationStopper", "evaluate_policy", "finish_run", "fit_bc", "fit_density", "make_collector", "make_run_logger", "resume_frames"]
