@@ -58,12 +58,13 @@ def test_a_mapping_grid_value_sets_several_overrides_at_once(tmp_path):
     assert len({r.run_id for r in runs}) == 18
 
 
-def _fake_run(root: Path, method: str, seed: int, final: float, curve: list[tuple[int, float]]) -> None:
+def _fake_run(root: Path, method: str, seed: int, final: float, curve: list[tuple[int, float]],
+              seconds: float = 60.0) -> None:
     spec = RunSpec(method, POINT_REACH_ID, seed)
     run_dir = root / spec.run_id
     (run_dir / "logs" / "scalars" / "eval").mkdir(parents=True)
     (run_dir / "run.json").write_text(spec.to_json())
-    (run_dir / "done.json").write_text(json.dumps({"eval_return": final, "frames": curve[-1][0], "seconds": 1.0}))
+    (run_dir / "done.json").write_text(json.dumps({"eval_return": final, "frames": curve[-1][0], "seconds": seconds}))
     (run_dir / "logs" / "scalars" / "eval" / "return.csv").write_text("".join(f"{s},{v}\n" for s, v in curve))
 
 
@@ -72,7 +73,7 @@ def test_report_tables_match_a_hand_computation(tmp_path):
     gap = ref.expert_mean - ref.random_mean
     at = lambda score: ref.random_mean + score * gap  # the return with this normalised score
     _fake_run(tmp_path, "ndi", 0, at(0.8), [(1000, at(0.2)), (2000, at(0.95)), (3000, at(0.8))])
-    _fake_run(tmp_path, "ndi", 1, at(1.0), [(1000, at(0.5)), (2000, at(0.7)), (3000, at(1.0))])
+    _fake_run(tmp_path, "ndi", 1, at(1.0), [(1000, at(0.5)), (2000, at(0.7)), (3000, at(1.0))], seconds=180.0)
     _fake_run(tmp_path, "gail", 0, at(0.1), [(1000, at(0.0)), (2000, at(0.1))])
     (tmp_path / "gail/pending").mkdir(parents=True)
     (tmp_path / "gail/pending/run.json").write_text(RunSpec("gail", POINT_REACH_ID, 1).to_json())
@@ -82,6 +83,7 @@ def test_report_tables_match_a_hand_computation(tmp_path):
     assert float(rows["ndi"]["return_mean"]) == pytest.approx((at(0.8) + at(1.0)) / 2, abs=1e-3)
     assert rows["ndi"]["steps_to_threshold"] == "2500 (2 of 2)"  # seed 0 at 2000, seed 1 at 3000
     assert rows["gail"]["steps_to_threshold"] == "not reached (0 of 1)" and rows["gail"]["seeds"] == "1"
+    assert float(rows["ndi"]["minutes_per_run_median"]) == pytest.approx(2.0)  # median of 1 and 3 minutes
     assert "gail/torchrl_ndi-PointReach-v0/default/seed1 (pending)" in report
     assert "3 of 4 runs finished" in report and (tmp_path / "curves_torchrl_ndi-PointReach-v0.png").exists()
     assert len(list(csv.reader((tmp_path / "runs.csv").open()))) == 5
@@ -120,6 +122,10 @@ def test_smoke_tier_runs_every_method_end_to_end(tmp_path):
     assert sorted(r["method"] for r in rows) == ["bc", "gail", "ndi", "red", "value_dice"]
     assert all(torch.isfinite(torch.tensor(float(r["normalized_score_mean"]))) for r in rows)
     assert (tmp_path / "report.md").exists() and (tmp_path / "curves_torchrl_ndi-PointReach-v0.png").exists()
+    # the report command re-reads the sweep's own threshold and name from its sweep.json
+    assert sweeps_cli(["report", str(tmp_path), "--out", str(tmp_path / "again")]) == 0
+    again = (tmp_path / "again" / "report.md").read_text()
+    assert again.startswith("# smoke\n") and "steps to score 0.9" in again
 
 
 def test_ray_backend_runs_the_same_runs(tmp_path):

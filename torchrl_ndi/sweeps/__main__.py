@@ -2,12 +2,25 @@
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import sys
+from pathlib import Path
 
 from torchrl_ndi.sweeps.report import write_report
 from torchrl_ndi.sweeps.runner import run_sweep
 from torchrl_ndi.sweeps.spec import SweepSpec
+
+
+def _recorded_spec(sweep_dir: str) -> dict:
+    """The spec a sweep ran with (its ``sweep.json``), or ``{}`` for a folder without one."""
+    path = Path(sweep_dir) / "sweep.json"
+    if not path.exists():
+        return {}
+    try:
+        return json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise ValueError(f"{path} is not valid JSON ({err}); delete it or pass --threshold and --title.") from err
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -26,8 +39,9 @@ def main(argv: list[str] | None = None) -> int:
     report = sub.add_parser("report", help="write the tables and curves of a sweep folder")
     report.add_argument("sweep_dir")
     report.add_argument("--out", default=None, help="where to write (default: the sweep folder)")
-    report.add_argument("--threshold", type=float, default=1.0, help="normalised score for 'steps to'")
-    report.add_argument("--title", default=None)
+    report.add_argument("--threshold", type=float, default=None,
+                        help="normalised score for 'steps to' (default: the sweep's threshold_fraction, else 1)")
+    report.add_argument("--title", default=None, help="(default: the sweep's name)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(message)s")
 
@@ -40,7 +54,10 @@ def main(argv: list[str] | None = None) -> int:
         failed = [o for o in outcomes if o.status == "failed"]
         logging.info("report written to %s; %d run(s) failed", path, len(failed))
         return 1 if failed else 0
-    path = write_report(args.sweep_dir, out_dir=args.out, threshold_fraction=args.threshold, title=args.title)
+    recorded = _recorded_spec(args.sweep_dir)
+    threshold = args.threshold if args.threshold is not None else recorded.get("threshold_fraction", 1.0)
+    path = write_report(args.sweep_dir, out_dir=args.out, threshold_fraction=threshold,
+                        title=args.title or recorded.get("name"))
     logging.info("report written to %s", path)
     return 0
 

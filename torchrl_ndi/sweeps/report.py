@@ -6,6 +6,7 @@ import io
 import json
 import os
 import platform
+import statistics
 import subprocess
 from datetime import datetime, timezone
 from collections import defaultdict
@@ -110,7 +111,8 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
       (mean ± std over seeds, references from
       :func:`~torchrl_ndi.experts.reference_returns`), and the env steps until the evaluation
       return first reached ``threshold_fraction`` of the expert's (Table 9; the mean over the
-      seeds that reached it, with how many did).
+      seeds that reached it, with how many did), and the median wall time of a run (for
+      budgeting a sweep; it depends on how many runs shared the machine, ``--parallel``).
     * the IQM of the normalised scores over tasks and seeds per method and setting, with a 95 %
       stratified-bootstrap CI (rliable's method) when there are at least 2 scores.
     * ``curves_<env>.png``: return against env steps, the mean over seeds and a band from
@@ -148,7 +150,7 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
         if r.status == "done":
             groups[r.group].append(r)
     header = ["task", "method", "setting", "seeds", "return", "normalized score",
-              f"steps to score {threshold_fraction:g}", "imitation KL (normalised)"]
+              f"steps to score {threshold_fraction:g}", "imitation KL (normalised)", "minutes per run (median)"]
     rows, csv_rows = [], []
     by_method: dict[tuple[str, str], dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
     for (env, method, setting), runs in sorted(groups.items()):
@@ -169,14 +171,16 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
         else:
             steps_cell = f"{sum(hit) / len(hit):.0f} ({len(hit)} of {len(reached)})"
         kls = [r.imitation_kl for r in runs if r.imitation_kl is not None]
+        minutes = statistics.median(r.seconds for r in runs) / 60
         rows.append([env, method, setting, str(len(runs)), _fmt(returns), _fmt(scores, 3), steps_cell,
-                     _fmt(kls, 3)])
+                     _fmt(kls, 3), f"{minutes:.1f}"])
         t = torch.tensor(returns, dtype=torch.float64)
         csv_rows.append([env, method, setting, len(runs), t.mean().item(), t.std(unbiased=False).item(),
                          "" if not scores else sum(scores) / len(scores), steps_cell,
-                         "" if not kls else sum(kls) / len(kls)])
+                         "" if not kls else sum(kls) / len(kls), minutes])
     atomic_write_text(_csv(["task", "method", "setting", "seeds", "return_mean", "return_std",
-                            "normalized_score_mean", "steps_to_threshold", "imitation_kl_normalized_mean"],
+                            "normalized_score_mean", "steps_to_threshold", "imitation_kl_normalized_mean",
+                            "minutes_per_run_median"],
                            csv_rows), out_dir / "table.csv")
 
     iqm_rows = []
