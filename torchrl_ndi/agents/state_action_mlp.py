@@ -59,6 +59,7 @@ class StateActionMLP(nn.Module):
     ) -> None:
         super().__init__()
         self._matmul_dtype = parse_matmul_dtype(matmul_dtype)
+        self._auto_choice: tuple[torch.device, torch.dtype] | None = None
         self.observation_dim, self.action_dim = int(observation_dim), int(action_dim)
         self.out_features = int(out_features)
         layers: list[nn.Module] = []
@@ -99,9 +100,12 @@ class StateActionMLP(nn.Module):
     @property
     def matmul_dtype(self) -> torch.dtype:
         """The dtype the input and hidden layers multiply in (``"auto"`` resolved on the parameters' device)."""
-        if self._matmul_dtype is None:
-            self._matmul_dtype = default_matmul_dtype(self.loc.device)
-        return self._matmul_dtype
+        if self._matmul_dtype is not None:
+            return self._matmul_dtype
+        device = self.loc.device  # "auto": decided per device, so a module moved later decides again
+        if self._auto_choice is None or self._auto_choice[0] != device:
+            self._auto_choice = (device, default_matmul_dtype(device))
+        return self._auto_choice[1]
 
     def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         x = (self._concat(observation, action) - self.loc) / self.scale
