@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import torch
 
-__all__ = ["default_matmul_dtype", "parse_matmul_dtype"]
+__all__ = ["MatmulDtypeChoice", "default_matmul_dtype", "parse_matmul_dtype"]
 
 _NAMES = {"auto": None, "bfloat16": torch.bfloat16, "float32": torch.float32}
 
@@ -50,3 +50,31 @@ def parse_matmul_dtype(value: torch.dtype | str | None) -> torch.dtype | None:
     if value not in _NAMES:
         raise ValueError(f"matmul_dtype must be one of {sorted(_NAMES)} or a torch dtype, got {value!r}.")
     return _NAMES[value]
+
+
+class MatmulDtypeChoice:
+    """A network's ``matmul_dtype`` option: a fixed dtype, or ``"auto"`` decided per device.
+
+    Args:
+        value: what :func:`parse_matmul_dtype` takes.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_ndi.agents import MatmulDtypeChoice, default_matmul_dtype
+        >>> MatmulDtypeChoice("float32").on(torch.device("cpu"))
+        torch.float32
+        >>> MatmulDtypeChoice("auto").on(torch.device("cpu")) == default_matmul_dtype("cpu")
+        True
+    """
+
+    def __init__(self, value: torch.dtype | str | None) -> None:
+        self.requested = parse_matmul_dtype(value)
+        self._auto: tuple[torch.device, torch.dtype] | None = None
+
+    def on(self, device: torch.device) -> torch.dtype:
+        """The dtype for parameters on ``device`` (``"auto"`` decides again when the device changes)."""
+        if self.requested is not None:
+            return self.requested
+        if self._auto is None or self._auto[0] != device:
+            self._auto = (device, default_matmul_dtype(device))
+        return self._auto[1]

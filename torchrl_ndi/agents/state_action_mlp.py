@@ -4,7 +4,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from torchrl_ndi.agents.matmul_dtype import default_matmul_dtype, parse_matmul_dtype
+from torchrl_ndi.agents.matmul_dtype import MatmulDtypeChoice
 from torchrl_ndi.density.base import check_hidden_sizes
 
 __all__ = ["StateActionMLP"]
@@ -58,8 +58,7 @@ class StateActionMLP(nn.Module):
         matmul_dtype: torch.dtype | str = "float32",
     ) -> None:
         super().__init__()
-        self._matmul_dtype = parse_matmul_dtype(matmul_dtype)
-        self._auto_choice: tuple[torch.device, torch.dtype] | None = None
+        self._matmul_dtype = MatmulDtypeChoice(matmul_dtype)
         self.observation_dim, self.action_dim = int(observation_dim), int(action_dim)
         self.out_features = int(out_features)
         layers: list[nn.Module] = []
@@ -100,12 +99,7 @@ class StateActionMLP(nn.Module):
     @property
     def matmul_dtype(self) -> torch.dtype:
         """The dtype the input and hidden layers multiply in (``"auto"`` resolved on the parameters' device)."""
-        if self._matmul_dtype is not None:
-            return self._matmul_dtype
-        device = self.loc.device  # "auto": decided per device, so a module moved later decides again
-        if self._auto_choice is None or self._auto_choice[0] != device:
-            self._auto_choice = (device, default_matmul_dtype(device))
-        return self._auto_choice[1]
+        return self._matmul_dtype.on(self.loc.device)
 
     def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         x = (self._concat(observation, action) - self.loc) / self.scale

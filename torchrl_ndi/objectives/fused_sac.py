@@ -8,7 +8,7 @@ from torchrl.modules import MLP
 from torchrl.objectives import SACLoss
 from torchrl.objectives.value import TD0Estimator
 
-from torchrl_ndi.agents.matmul_dtype import default_matmul_dtype, parse_matmul_dtype
+from torchrl_ndi.agents.matmul_dtype import MatmulDtypeChoice
 from torchrl_ndi.agents.tanh_normal import flatten_layers, tanh_normal_actor_parts, tanh_normal_rsample
 
 __all__ = ["FusedSACLoss"]
@@ -57,7 +57,7 @@ class FusedSACLoss(SACLoss):
 
     Keyword Args:
         matmul_dtype: dtype of the matmuls, ``torch.float32`` or ``torch.bfloat16``; ``None``
-            (default) for :func:`default_matmul_dtype` of the parameters' device.
+            (default) for :func:`~torchrl_ndi.agents.default_matmul_dtype` of the parameters' device.
         **kwargs: every other :class:`~torchrl.objectives.SACLoss` keyword.
 
     Examples:
@@ -81,7 +81,7 @@ class FusedSACLoss(SACLoss):
             raise ValueError("FusedSACLoss implements SAC v2 (no value network); drop value_network or use SACLoss.")
         if self.skip_done_states:
             raise ValueError("FusedSACLoss does not implement skip_done_states=True; use SACLoss.")
-        self._matmul_dtype = parse_matmul_dtype(matmul_dtype)
+        self._matmul_dtype = MatmulDtypeChoice(matmul_dtype)
         self._parse_actor()
         self._parse_qvalue()
 
@@ -112,9 +112,7 @@ class FusedSACLoss(SACLoss):
     @property
     def matmul_dtype(self) -> torch.dtype:
         """The dtype the matmuls run in."""
-        if self._matmul_dtype is None:
-            self._matmul_dtype = default_matmul_dtype(self.log_alpha.device)
-        return self._matmul_dtype
+        return self._matmul_dtype.on(self.log_alpha.device)
 
     # ---- the networks as tensor code --------------------------------------------------------
     def _actor_loc_scale(self, x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
