@@ -9,7 +9,7 @@ name: short
 methods: [ndi, bc, gail, red, value_dice]
 envs: [Hopper-v5, Walker2d-v5]
 seeds: [0, 1, 2]
-threshold_fraction: 1.0
+threshold_fraction: 0.9  # "steps to score 0.9": 90 % of the way from random to the expert (the paper does not define "expert level")
 grid:
   density.model: [made, ebm]
 grid_methods:
