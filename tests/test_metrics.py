@@ -77,5 +77,13 @@ def test_iqm_and_stratified_bootstrap():
         assert est.low <= est.value <= est.high
     assert (est_many.high - est_many.low) < (est_few.high - est_few.low)  # more seeds, tighter interval
     assert est_many.low < 0.5 < est_many.high
+    # a task with a single seed (a sweep still running) is a constant in every resample
+    mixed = iqm_with_ci({"a": [0.2, 0.4, 0.9, 0.5], "b": [0.7]}, resamples=500)
+    assert mixed.value == pytest.approx(interquartile_mean([0.2, 0.4, 0.9, 0.5, 0.7]))
+    assert mixed.low <= mixed.value <= mixed.high and mixed.low < mixed.high
+    # by hand: the pooled IQM over every resample of "a" (4^4 of them, equally likely) with b fixed
+    import itertools
+    exact = sorted(interquartile_mean([*r, 0.7]) for r in itertools.product([0.2, 0.4, 0.9, 0.5], repeat=4))
+    assert exact[int(0.01 * len(exact))] <= mixed.low and mixed.high <= exact[int(0.99 * len(exact))]
     with pytest.raises(ValueError, match="at least one score"):
         iqm_with_ci({"a": []})

@@ -55,10 +55,17 @@ def iqm_with_ci(
     if all(g.size == 1 for g in groups):
         return AggregateEstimate(value, value, value, confidence)  # nothing to resample
 
-    def statistic(*samples, axis=-1):
-        return stats.trim_mean(np.concatenate(samples, axis=axis), 0.25, axis=axis)
+    # a task with one score resamples to itself: it joins every resample as a constant (scipy's
+    # bootstrap needs two or more observations per sample)
+    varying = [g for g in groups if g.size > 1]
+    fixed = np.concatenate([g for g in groups if g.size == 1] or [np.empty(0)])
 
-    result = stats.bootstrap(groups, statistic, confidence_level=confidence, n_resamples=resamples,
+    def statistic(*samples, axis=-1):
+        batch = samples[0].shape[:-1]
+        pooled = np.concatenate([*samples, np.broadcast_to(fixed, (*batch, fixed.size))], axis=-1)
+        return stats.trim_mean(pooled, 0.25, axis=-1)
+
+    result = stats.bootstrap(varying, statistic, confidence_level=confidence, n_resamples=resamples,
                              method="percentile", vectorized=True, random_state=np.random.default_rng(seed))
     return AggregateEstimate(value, float(result.confidence_interval.low), float(result.confidence_interval.high),
                              confidence)
