@@ -8,13 +8,13 @@ import sys
 from pathlib import Path
 
 from torchrl_ndi.sweeps.report import write_report
-from torchrl_ndi.sweeps.runner import run_sweep
+from torchrl_ndi.sweeps.runner import SWEEP_FILE, run_sweep
 from torchrl_ndi.sweeps.spec import SweepSpec
 
 
 def _recorded_spec(sweep_dir: str) -> dict:
     """The spec a sweep ran with (its ``sweep.json``), or ``{}`` for a folder without one."""
-    path = Path(sweep_dir) / "sweep.json"
+    path = Path(sweep_dir) / SWEEP_FILE
     if not path.exists():
         return {}
     try:

@@ -17,10 +17,11 @@ from tqdm.auto import tqdm
 from torchrl_ndi.atomic_io import atomic_write_text
 from torchrl_ndi.sweeps.spec import RunSpec, SweepSpec, default_examples_dir
 
-__all__ = ["RunOutcome", "run_sweep", "execute_run", "DONE_FILE", "FAILED_FILE", "SPEC_FILE"]
+__all__ = ["RunOutcome", "run_sweep", "execute_run", "DONE_FILE", "FAILED_FILE", "SPEC_FILE", "SWEEP_FILE"]
 
 log = logging.getLogger(__name__)
 
+SWEEP_FILE = "sweep.json"   # the sweep's own spec, in the sweep folder
 SPEC_FILE = "run.json"      # the run's spec, written before it starts
 DONE_FILE = "done.json"     # written when the script succeeded (what the report reads)
 FAILED_FILE = "failed.json"  # the last failure's exit code and stderr tail
@@ -119,7 +120,7 @@ def run_sweep(
         raise ValueError(f"parallel must be >= 1, got {parallel}.")
     sweep_dir = Path(sweep_dir)
     sweep_dir.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(json.dumps(spec.__dict__, indent=2, sort_keys=True, default=str), sweep_dir / "sweep.json")
+    atomic_write_text(json.dumps(spec.__dict__, indent=2, sort_keys=True, default=str), sweep_dir / SWEEP_FILE)
     runs = [r for r in spec.runs() if all(part in r.run_id for part in (only or []))]
     if not runs:
         raise ValueError(f"No run of sweep {spec.name!r} matches only={only}.")
