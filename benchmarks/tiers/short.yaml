@@ -1,10 +1,10 @@
 # Short tier: two MuJoCo tasks, 1 demonstration, every method, 3 seeds, sized for working sessions
 # on 2 CPU cores (needs the shipped Hopper-v5 and Walker2d-v5 experts, issue 3).
 #   python -m torchrl_ndi.sweeps run benchmarks/tiers/short.yaml --out runs/sweeps/short --parallel 2
-# Budget: 2 tasks x 6 method variants x 3 seeds = 36 runs of 25k env steps (~0.9M steps). On the fast SAC
-# path (December 2026) a SAC-based run takes about 4-5 minutes with two 1-thread jobs on the 2 cores (about
-# 100 env steps/s each; about 40 before it); ValueDICE's 5 updates per step (its own loss, not the fast path)
-# make its runs the slowest. It resumes across sessions: finished runs are skipped.
+# Budget: 2 tasks x 6 method variants x 3 seeds = 36 runs of 25k env steps (~0.9M steps). Measured in
+# December 2026 with two 1-thread jobs on the 2 cores (median minutes per run): NDI 4-10, GAIL 7, RED 4.4,
+# BC 0.2, ValueDICE 50-53 (five updates per env step, its own loss, not the fast SAC path). The whole tier
+# is about 4 hours of wall time, more than one working session: it resumes, skipping finished runs.
 name: short
 methods: [ndi, bc, gail, red, value_dice]
 envs: [Hopper-v5, Walker2d-v5]
