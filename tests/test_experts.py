@@ -117,7 +117,7 @@ def test_shipped_fixture_expert_is_far_above_random():
     assert torch.unique(demos["trajectory"]).numel() == 4
 
 
-SHIPPED = {"Hopper-v5": (11, 3), "Walker2d-v5": (17, 6), "HalfCheetah-v5": (17, 6)}
+SHIPPED = {"Hopper-v5": (11, 3), "Walker2d-v5": (17, 6), "HalfCheetah-v5": (17, 6), "Humanoid-v5": (348, 17)}
 
 
 @pytest.mark.parametrize("env_id", sorted(SHIPPED))
