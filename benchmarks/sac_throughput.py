@@ -66,7 +66,11 @@ def _worker_sb3(args) -> float:
     return args.steps / (time.perf_counter() - clock.start)
 
 
-def _worker_torchrl(args, variant: str) -> float:
+def build_torchrl_loop(args, variant: str):
+    """The pieces of one TorchRL variant's loop on ``args.env``: ``(collector, replay buffer, SACUpdater, schedule)``.
+
+    ``args`` needs ``env``, ``seed``, ``threads``, ``warmup``, ``steps`` and ``frames_per_batch``.
+    """
     import torch
     from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
@@ -103,6 +107,11 @@ def _worker_torchrl(args, variant: str) -> float:
     collector = make_collector(env, actor, frames_done=0, total_frames=args.warmup + args.steps,
                                frames_per_batch=args.frames_per_batch, init_random_frames=args.warmup, device="cpu",
                                lean_policy=lean_policy)
+    return collector, rb, sac, schedule
+
+
+def _worker_torchrl(args, variant: str) -> float:
+    collector, rb, sac, schedule = build_torchrl_loop(args, variant)
     frames, start = 0, None
     for data in collector:
         rb.extend(data.reshape(-1))
