@@ -23,16 +23,16 @@ command, machine, date and commit.
 from __future__ import annotations
 
 import argparse
-import datetime as dt
 import statistics
-import subprocess
 import sys
 import time
 from collections import defaultdict
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from sac_throughput import ROOT, VARIANTS, _machine, build_torchrl_loop  # noqa: E402
+from sac_throughput import ROOT, VARIANTS, build_torchrl_loop, report_header  # noqa: E402
+
+from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
 
 PHASES = ("collect", "extend", "sample", "update", "weights")
 MATMULS = {"aten::mm", "aten::addmm", "aten::bmm", "aten::baddbmm", "aten::linear", "aten::matmul"}
@@ -131,15 +131,10 @@ def main() -> None:
     for name, ms, calls in rows:
         groups[_group(name)][0] += ms
         groups[_group(name)][1] += calls
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                            cwd=ROOT).stdout.strip()
-    command = "python benchmarks/sac_step_profile.py " + " ".join(sys.argv[1:])
+    _, _, header = report_header(f"Where an env step of the `{args.variant}` loop goes ({args.env})",
+                                 "sac_step_profile.py", args.threads)
     lines = [
-        f"# Where an env step of the `{args.variant}` loop goes ({args.env})",
-        "",
-        f"- command: `{command}`",
-        f"- machine: {_machine()}, {args.threads} torch threads",
-        f"- date: {dt.datetime.now(dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}; commit: {commit}",
+        *header,
         f"- variant `{args.variant}` of `benchmarks/sac_throughput.py` (SAC loss, matmul dtype, optimiser layout,"
         f" lean collection policy, NDI reward, density cached): {', '.join(str(x) for x in VARIANTS[args.variant])}",
         f"- {args.repeats} blocks of {args.steps} env steps after {args.warmup} random ones; one update of"
@@ -172,9 +167,7 @@ def main() -> None:
     ]
     out = Path(args.out or ROOT / "benchmarks" / "results" / f"sac_step_profile_{args.variant}.md")
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = out.with_suffix(".md.tmp")
-    tmp.write_text("\n".join(lines) + "\n")
-    tmp.replace(out)
+    atomic_write_text("\n".join(lines) + "\n", out)
     print("\n".join(lines))
 
 

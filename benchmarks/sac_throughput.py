@@ -147,6 +147,19 @@ def _machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, {platform.system()} {platform.release()}, Python {platform.python_version()}"
 
 
+def report_header(title: str, script: str, threads: int) -> tuple[str, str, list[str]]:
+    """``(command, commit, lines)``: a report's title and its command, machine, date and commit lines."""
+    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
+    command = f"python benchmarks/{script} " + " ".join(sys.argv[1:])
+    return command, commit, [
+        f"# {title}",
+        "",
+        f"- command: `{command}`",
+        f"- machine: {_machine()}, {threads} torch threads",
+        f"- date: {dt.datetime.now(dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}; commit: {commit}",
+    ]
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--env", default="Hopper-v5")
@@ -188,14 +201,9 @@ def main() -> None:
             print(f"repeat {r} {method}: {result['fps']:.1f} env steps/s", file=sys.stderr)
 
     med = {m: statistics.median(x["fps"] for x in runs if x["method"] == m) for m in methods}
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
-    command = "python benchmarks/sac_throughput.py " + " ".join(sys.argv[1:])
+    command, commit, header = report_header(f"SAC throughput on {args.env}", "sac_throughput.py", args.threads)
     lines = [
-        f"# SAC throughput on {args.env}",
-        "",
-        f"- command: `{command}`",
-        f"- machine: {_machine()}, {args.threads} torch threads",
-        f"- date: {dt.datetime.now(dt.timezone.utc).strftime('%Y-%m-%d %H:%M UTC')}; commit: {commit}",
+        *header,
         f"- {args.steps} timed env steps per run after {args.warmup} random ones, one update per env step, "
         f"batch 256, 256 x 256 networks; TorchRL collector batches of {args.frames_per_batch} frames;"
         f" {args.repeats} interleaved repeats, each in its own process",
