@@ -2,7 +2,7 @@
 
     python examples/export_expert.py run_dir=runs/expert/Hopper-v5/seed0
 
-Reads ``best_policy.pt`` and the Hydra config of a ``train_expert.py`` run, measures the
+Reads ``best_policy.pt`` (or ``policy_file``, e.g. ``select_expert.py``'s pick) and the Hydra config of a ``train_expert.py`` run, measures the
 deterministic expert and a uniform-random policy over ``evaluation_episodes`` episodes,
 records ``num_trajectories`` demonstrations (trajectory ``i`` with env seed
 ``demo_seed + i``) and writes everything into the expert's folder.
@@ -32,7 +32,7 @@ def main(cfg: DictConfig) -> None:
     run_dir = Path(cfg.run_dir)
     train_cfg = OmegaConf.load(run_dir / ".hydra" / "config.yaml")
     overrides = OmegaConf.load(run_dir / ".hydra" / "overrides.yaml")
-    best = torch.load(run_dir / "best_policy.pt", weights_only=True)
+    best = torch.load(run_dir / cfg.policy_file, weights_only=True)
     env_id = train_cfg.env.name
 
     # ---- The expert actor, rebuilt and loaded ----------------------------------------------

@@ -60,7 +60,8 @@ def main(cfg: DictConfig) -> float:
 
     # ---- Evaluation (the best true return is kept), and resuming ------------------------------
     evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps,
-                                    path=run_dir / "best_policy.pt", select_by="return")
+                                    path=run_dir / "best_policy.pt", select_by="return",
+                                    keep_dir=run_dir / "policies" if cfg.eval.keep_policies else None)
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
     stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "evaluator": evaluator,
                 **sac.optimizers()}

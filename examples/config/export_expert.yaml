@@ -1,6 +1,7 @@
 # Turn a train_expert.py run into a shipped expert: policy, demonstrations, manifest.
 #   python examples/export_expert.py run_dir=runs/expert/Hopper-v5/seed0
 run_dir: ???                 # folder of a train_expert.py run (holds best_policy.pt)
+policy_file: best_policy.pt  # in run_dir; selected_policy.pt after examples/select_expert.py
 out_root: null               # null = the package's torchrl_ndi/experts/data
 num_trajectories: 25         # demonstrations recorded (the paper uses up to 25)
 shipped_trajectories: null   # how many go in the file; null = all; the rest are generated on use

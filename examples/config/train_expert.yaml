@@ -25,6 +25,8 @@ sac:                    # Haarnoja et al. (2018) defaults
 eval:
   interval: 25000
   episodes: 5
+  keep_policies: false  # true: also write every evaluated policy to policies/policy_<frames>.pt, for
+                        # examples/select_expert.py to re-score on held-out episodes
 
 logger:
   backend: csv

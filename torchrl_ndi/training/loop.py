@@ -69,6 +69,11 @@ class BestPolicyEvaluator:
         path: where the best policy is written (atomically).
         select_by: ``"imitation"`` or ``"return"``.
         imitation_reward: the reward transform scoring episodes (needed for ``"imitation"``).
+        keep_dir: where every evaluated policy is also written, as ``policy_<frames>.pt`` in the
+            same format as ``path`` (``None``, the default, keeps only the best). Kept policies
+            can be re-scored later on held-out episodes (:func:`~torchrl_ndi.training.score_policies`),
+            which is fairer than the best-so-far pick: a noisy evaluation that happens to run
+            high wins that pick by chance.
     """
 
     def __init__(
@@ -81,6 +86,7 @@ class BestPolicyEvaluator:
         path: str | os.PathLike,
         select_by: str = "return",
         imitation_reward=None,
+        keep_dir: str | os.PathLike | None = None,
     ) -> None:
         if select_by not in ("imitation", "return"):
             raise ValueError(f"select_by must be 'imitation' or 'return', got {select_by!r}.")
@@ -91,6 +97,7 @@ class BestPolicyEvaluator:
         self.path = Path(path)
         self.select_by = select_by
         self.imitation_reward = imitation_reward
+        self.keep_dir = None if keep_dir is None else Path(keep_dir)
         self.best = -float("inf")
 
     def evaluate(self, frames: int) -> tuple[EvaluationResult, dict[str, float]]:
@@ -102,10 +109,14 @@ class BestPolicyEvaluator:
         if result.imitation_returns is not None:
             metrics["eval/imitation_return"] = result.imitation_returns.mean().item()
         score = metrics["eval/imitation_return"] if self.select_by == "imitation" else result.mean_return
+        record = {"actor": self.actor.state_dict(), "frames": frames, "eval_return": result.mean_return,
+                  "score": score, "select_by": self.select_by}
+        if self.keep_dir is not None:
+            self.keep_dir.mkdir(parents=True, exist_ok=True)
+            atomic_torch_save(record, self.keep_dir / f"policy_{frames:09d}.pt")
         if score > self.best:
             self.best = score
-            atomic_torch_save({"actor": self.actor.state_dict(), "frames": frames, "eval_return": result.mean_return,
-                               "score": score, "select_by": self.select_by}, self.path)
+            atomic_torch_save(record, self.path)
         return result, metrics
 
     def state_dict(self) -> dict:
