@@ -96,6 +96,17 @@ def test_train_select_export_scripts(tmp_path):
     assert selected["frames"] == int(winner["frames"]) and selected["select_by"] == "heldout_return"
     assert selected["score"] == pytest.approx(float(winner["heldout_return_mean"]), abs=0.1)
 
+    # a second round: every policy a finalist, the winner is the best of that round, on its own episodes
+    _script("select_expert.py", f"run_dir={run_dir}", "episodes=2", "max_steps=50", "finalists=3",
+            "finalist_episodes=3", "finalist_seed=99", "out=final.pt", "threads=1")
+    with open(run_dir / "selection.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 3 and all(r["final_return_mean"] for r in rows)
+    winner = max(rows, key=lambda r: float(r["final_return_mean"]))
+    final = torch.load(run_dir / "final.pt", weights_only=True)
+    assert final["frames"] == int(winner["frames"]) and (final["heldout_seed"], final["heldout_episodes"]) == (99, 3)
+    assert final["score"] == pytest.approx(float(winner["final_return_mean"]), abs=0.1)
+
     _script("export_expert.py", f"run_dir={run_dir}", "policy_file=selected_policy.pt", f"out_root={tmp_path / 'out'}",
             "num_trajectories=2", "max_steps=50", "evaluation_episodes=2", f"hydra.run.dir={tmp_path / 'export'}")
     manifest = ExpertManifest.read(expert_directory(POINT_REACH_ID, root=tmp_path / "out"))

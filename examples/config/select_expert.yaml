@@ -7,6 +7,9 @@ min_frames: 0                  # skip policies saved before this many frames
 episodes: 20                   # held-out episodes per policy
 seed: 424242                   # their env seed: apart from training (seed), its evaluation
                                # (seed + 10000) and the exporter's episodes (demo_seed - 1 = 20211205)
+finalists: 0                   # > 0: the best this many go on to a second round on fresh episodes,
+finalist_episodes: 50          # this many, with this env seed, and the winner is the best of that
+finalist_seed: 434343          # round (a round-one lead that was luck does not carry over)
 max_steps: 1000
 out: selected_policy.pt        # written inside run_dir, in best_policy.pt's format
 threads: 0                     # torch intra-op threads; 0 = torch's default
