@@ -203,6 +203,32 @@ def test_joint_and_separate_optimiser_layouts_take_the_same_step():
         SACUpdater(loss, target, optimizer_layout="fused")
 
 
+@pytest.mark.parametrize("layout", ["separate", "joint"])
+def test_restored_optimisers_keep_the_given_learning_rates_and_the_saved_moments(layout):
+    obs, act = _specs()
+
+    def updater(**lrs):
+        torch.manual_seed(0)
+        loss, target = make_sac_loss(make_sac_actor(obs, act, hidden_sizes=(16,)),
+                                     make_sac_qvalue(obs, act, hidden_sizes=(16,)), action_spec=act,
+                                     matmul_dtype="float32")
+        return SACUpdater(loss, target, optimizer_layout=layout, **lrs)
+
+    old = updater(actor_lr=3e-4, critic_lr=3e-4, alpha_lr=3e-4)
+    torch.manual_seed(5)
+    old.step(_batch())
+    saved = {name: opt.state_dict() for name, opt in old.optimizers().items()}
+    new = updater(actor_lr=1e-4, critic_lr=2e-4, alpha_lr=5e-4)
+    for name, opt in new.optimizers().items():
+        opt.load_state_dict(saved[name])
+    lrs = sorted(g["lr"] for opt in new.optimizers().values() for g in opt.param_groups)
+    assert lrs == [1e-4, 2e-4, 5e-4]  # the new run's rates, not the checkpoint's 3e-4
+    moments = [s["exp_avg"] for opt in new.optimizers().values() for s in opt.state.values()]
+    saved_moments = [s["exp_avg"] for opt in old.optimizers().values() for s in opt.state.values()]
+    assert len(moments) == len(saved_moments) > 0
+    assert all(torch.equal(a, b) for a, b in zip(moments, saved_moments))
+
+
 def test_sampler_draws_what_the_actor_draws_and_defers_otherwise():
     obs, act = _specs()
     actor = make_sac_actor(obs, act, hidden_sizes=(16,))
