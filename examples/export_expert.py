@@ -5,7 +5,8 @@
 Reads ``best_policy.pt`` (or ``policy_file``, e.g. ``select_expert.py``'s pick) and the Hydra config of a ``train_expert.py`` run, measures the
 deterministic expert and a uniform-random policy over ``evaluation_episodes`` episodes,
 records ``num_trajectories`` demonstrations (trajectory ``i`` with env seed
-``demo_seed + i``) and writes everything into the expert's folder.
+``demo_seed + i``; with ``demo_filter=full_length`` only those that run ``max_steps`` steps are
+kept, with ``demo_min_return`` only those that return that much, and the manifest lists their seeds) and writes everything into the expert's folder.
 """
 from __future__ import annotations
 
@@ -21,7 +22,8 @@ from omegaconf import DictConfig, OmegaConf
 
 from torchrl_ndi.agents import make_sac_actor
 from torchrl_ndi.envs import make_env
-from torchrl_ndi.experts import ExpertManifest, expert_directory, export_expert, record_trajectories
+from torchrl_ndi.experts import (ExpertManifest, expert_directory, export_expert, record_filtered_trajectories,
+                                 record_trajectories)
 from torchrl_ndi.training import evaluate_policy
 
 log = logging.getLogger("export_expert")
@@ -44,14 +46,29 @@ def main(cfg: DictConfig) -> None:
     # ---- Expert and random returns, the normalised score's two ends ---------------------
     eval_env = make_env(env_id, seed=cfg.demo_seed - 1)
     expert = evaluate_policy(eval_env, actor, num_episodes=cfg.evaluation_episodes, max_steps=cfg.max_steps)
+    torch.manual_seed(cfg.demo_seed - 1)  # the random policy's actions: repeatable
     random = evaluate_policy(eval_env, lambda td: td.set("action", action_spec.rand()),
                              num_episodes=cfg.evaluation_episodes, max_steps=cfg.max_steps)
     log.info("expert %.1f +- %.1f, random %.1f +- %.1f", expert.mean_return, expert.std_return,
              random.mean_return, random.std_return)
 
     # ---- Demonstrations ---------------------------------------------------------------------
-    demos = record_trajectories(env, actor, indices=range(cfg.num_trajectories), demo_seed=cfg.demo_seed,
-                                max_steps=cfg.max_steps, exploration=cfg.demo_exploration)
+    if cfg.demo_filter not in ("all", "full_length"):
+        raise ValueError(f"demo_filter must be 'all' or 'full_length', got {cfg.demo_filter!r}.")
+    full_length, min_return = cfg.demo_filter == "full_length", cfg.demo_min_return
+    if not full_length and min_return is None:
+        demos = record_trajectories(env, actor, indices=range(cfg.num_trajectories), demo_seed=cfg.demo_seed,
+                                    max_steps=cfg.max_steps, exploration=cfg.demo_exploration)
+        demo_indices, demo_filter = None, "all"
+    else:
+        demos, demo_indices = record_filtered_trajectories(
+            env, actor, count=cfg.num_trajectories, demo_seed=cfg.demo_seed, max_steps=cfg.max_steps,
+            exploration=cfg.demo_exploration, max_attempts=cfg.max_demo_attempts, full_length=full_length,
+            min_return=min_return)
+        demo_filter = ", ".join((["full_length"] if full_length else [])
+                                + ([f"return >= {min_return:g}"] if min_return is not None else []))
+        log.info("kept %d trajectories (%s) of %d recorded: seed offsets %s", len(demo_indices), demo_filter,
+                 demo_indices[-1] + 1, demo_indices)
     shipped = cfg.shipped_trajectories if cfg.shipped_trajectories is not None else cfg.num_trajectories
     manifest = ExpertManifest(
         env_id=env_id,
@@ -74,6 +91,8 @@ def main(cfg: DictConfig) -> None:
         demo_seed=cfg.demo_seed,
         demo_exploration=cfg.demo_exploration,
         shipped_trajectories=int(shipped),
+        demo_indices=demo_indices,
+        demo_filter=demo_filter,
     )
     path = export_expert(manifest, actor, demos, expert_directory(env_id, root=cfg.out_root))
     log.info("wrote %s", path)

@@ -14,6 +14,7 @@ from torchrl_ndi.experts import (
     export_expert,
     load_expert_demonstrations,
     load_expert_policy,
+    record_filtered_trajectories,
     record_trajectories,
 )
 from torchrl_ndi.training import evaluate_policy
@@ -117,7 +118,8 @@ def test_shipped_fixture_expert_is_far_above_random():
     assert torch.unique(demos["trajectory"]).numel() == 4
 
 
-SHIPPED = {"Hopper-v5": (11, 3), "Walker2d-v5": (17, 6), "HalfCheetah-v5": (17, 6), "Humanoid-v5": (348, 17)}
+SHIPPED = {"Hopper-v5": (11, 3), "Walker2d-v5": (17, 6), "HalfCheetah-v5": (17, 6), "Ant-v5": (105, 8),
+           "Humanoid-v5": (348, 17)}
 
 
 @pytest.mark.parametrize("env_id", sorted(SHIPPED))
@@ -142,3 +144,57 @@ def test_shipped_mujoco_expert_and_demonstrations(env_id):
     # (200 of 1000 steps: a tenth of the expert's gap over random, and well clear of random's spread)
     gap = manifest.expert_return_mean - manifest.random_return_mean
     assert short.mean_return > manifest.random_return_mean + max(0.1 * gap, 5 * manifest.random_return_std)
+
+
+def test_full_length_filter_keeps_and_regenerates_the_listed_seeds(tmp_path):
+    """Hopper with an untrained policy falls early in most episodes: only full ones are kept."""
+    env = make_env("Hopper-v5")
+    torch.manual_seed(0)
+    actor = make_sac_actor(env.observation_spec["observation"], env.action_spec, hidden_sizes=(16,))
+    kw = dict(demo_seed=100, max_steps=20, exploration="random")
+    every = record_trajectories(env, actor, indices=range(12), **kw)
+    lengths = [int((every["trajectory"] == i).sum()) for i in range(12)]
+    full = [i for i, n in enumerate(lengths) if n == 20]
+    assert 3 <= len(full) < 12  # the fixture is meaningful: some episodes end early, some do not
+    demos, indices = record_filtered_trajectories(env, actor, count=3, max_attempts=12, **kw)
+    assert indices == full[:3] and demos.shape == (60,)
+    with pytest.raises(RuntimeError, match=f"only {len(full)} of 12 trajectories ran all 20 steps"):
+        record_filtered_trajectories(env, actor, count=len(full) + 1, max_attempts=12, **kw)
+    every_returns = [every["next", "reward"][every["trajectory"] == i].sum().item() for i in range(12)]
+    bar = sorted(every_returns)[6]  # the upper half of the episodes, however long
+    _, by_return = record_filtered_trajectories(env, actor, count=6, max_attempts=12, full_length=False,
+                                                min_return=bar, **kw)
+    assert by_return == [i for i, r in enumerate(every_returns) if r >= bar]
+
+    returns = torch.stack([demos["next", "reward"][demos["trajectory"] == i].sum() for i in indices])
+    manifest = _manifest(env_id="Hopper-v5", observation_dim=11, action_dim=3, max_steps=20, demo_seed=100,
+                         demo_exploration="random", num_trajectories=3, shipped_trajectories=1, demo_indices=indices,
+                         demo_filter="full_length",
+                         expert_return_mean=returns.mean().item(), expert_return_std=returns.std().item())
+    export_expert(manifest, actor, demos, expert_directory("Hopper-v5", root=tmp_path))
+    loaded = load_expert_demonstrations("Hopper-v5", num_trajectories=3, seed=0, root=tmp_path,
+                                        cache_dir=tmp_path / "cache")
+    assert sorted(torch.unique(loaded["trajectory"]).tolist()) == indices  # 1 shipped, 2 regenerated
+    for i in indices:
+        assert torch.equal(loaded["observation"][loaded["trajectory"] == i], demos["observation"][demos["trajectory"] == i])
+
+    # re-exported with the same policy but every episode kept: the cache must not serve the old seeds
+    first3 = every[every["trajectory"] < 3]
+    returns = torch.stack([first3["next", "reward"][first3["trajectory"] == i].sum() for i in range(3)])
+    export_expert(_manifest(env_id="Hopper-v5", observation_dim=11, action_dim=3, max_steps=20, demo_seed=100,
+                            demo_exploration="random", num_trajectories=3, shipped_trajectories=1,
+                            expert_return_mean=returns.mean().item(), expert_return_std=returns.std().item()),
+                  actor, first3, expert_directory("Hopper-v5", root=tmp_path))
+    reloaded = load_expert_demonstrations("Hopper-v5", num_trajectories=3, seed=0, root=tmp_path,
+                                          cache_dir=tmp_path / "cache")
+    assert sorted(torch.unique(reloaded["trajectory"]).tolist()) == [0, 1, 2]
+    assert torch.equal(reloaded["observation"][reloaded["trajectory"] == 2], every["observation"][every["trajectory"] == 2])
+
+    # a manifest whose seed list does not match num_trajectories is refused, naming the file
+    export_expert(manifest, actor, demos, expert_directory("Hopper-v5", root=tmp_path))
+    path = expert_directory("Hopper-v5", root=tmp_path) / "manifest.json"
+    raw = json.loads(path.read_text())
+    raw["demo_indices"] = indices[:2]
+    path.write_text(json.dumps(raw))
+    with pytest.raises(ValueError, match="manifest.json: demo_indices must list 3 distinct seed offsets"):
+        ExpertManifest.read(path.parent)

@@ -8,4 +8,8 @@ shipped_trajectories: null   # how many go in the file; null = all; the rest are
 max_steps: 1000
 demo_seed: 20211206          # trajectory i is recorded with env seed demo_seed + i
 demo_exploration: deterministic   # deterministic (mean action) | random (sampled actions)
+demo_filter: all             # all: trajectory i is seed demo_seed + i, kept however it ends; full_length: keep
+                             # only trajectories of max_steps steps (seeds listed in the manifest's demo_indices)
+demo_min_return: null        # also keep only trajectories with at least this return (null: no bound)
+max_demo_attempts: 100       # candidates tried before giving up, when filtering
 evaluation_episodes: 10

@@ -9,6 +9,7 @@ from torchrl_ndi.experts.store import (
     export_expert,
     load_expert_demonstrations,
     load_expert_policy,
+    record_filtered_trajectories,
     record_trajectories,
 )
 
@@ -22,6 +23,7 @@ __all__ = [
     "export_expert",
     "load_expert_demonstrations",
     "load_expert_policy",
+    "record_filtered_trajectories",
     "record_trajectories",
     "ReferenceReturns",
     "reference_returns",

@@ -4,7 +4,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from dataclasses import asdict, dataclass, field
+from dataclasses import MISSING, asdict, dataclass, field, fields
 from pathlib import Path
 
 from torchrl_ndi.atomic_io import atomic_write_text
@@ -42,6 +42,11 @@ class ExpertManifest:
             recorded (``demo_exploration``: ``deterministic`` or ``random`` actions).
         shipped_trajectories: how many of them are in the shipped file (the rest are
             generated on first use from the expert with ``demo_seed``).
+        demo_indices: the seed offsets of the demonstrations, trajectory ``k`` recorded with env
+            seed ``demo_seed + demo_indices[k]``, where the export kept only some
+            episodes (``demo_filter``) (``None``: ``0 .. num_trajectories - 1``, every episode kept).
+        demo_filter: which recorded episodes were kept, in words (``"all"``, or e.g.
+            ``"full_length, return >= 2000"``).
         files: ``{file name: sha256}`` of every file beside the manifest.
     """
 
@@ -65,7 +70,13 @@ class ExpertManifest:
     demo_seed: int
     demo_exploration: str
     shipped_trajectories: int
+    demo_indices: list[int] | None = None
+    demo_filter: str = "all"
     files: dict[str, str] = field(default_factory=dict)
+
+    def trajectory_indices(self) -> list[int]:
+        """Seed offsets of the demonstrations, in order (the shipped ones first)."""
+        return list(range(self.num_trajectories)) if self.demo_indices is None else list(self.demo_indices)
 
     def write(self, directory: str | os.PathLike) -> Path:
         """Writes ``manifest.json`` atomically into ``directory``."""
@@ -82,10 +93,16 @@ class ExpertManifest:
             raw = json.loads(path.read_text())
         except json.JSONDecodeError as err:
             raise ValueError(f"{path} is not valid JSON ({err}).") from err
-        missing = set(cls.__dataclass_fields__) - set(raw)
+        required = {f.name for f in fields(cls) if f.default is MISSING and f.default_factory is MISSING}
+        missing = required - set(raw)
         if missing:
             raise ValueError(f"{path} lacks the fields {sorted(missing)}.")
-        return cls(**{k: raw[k] for k in cls.__dataclass_fields__})
+        manifest = cls(**{k: raw[k] for k in cls.__dataclass_fields__ if k in raw})
+        indices = manifest.demo_indices
+        if indices is not None and (len(indices) != manifest.num_trajectories or len(set(indices)) != len(indices)):
+            raise ValueError(f"{path}: demo_indices must list {manifest.num_trajectories} distinct seed offsets "
+                             f"(num_trajectories), got {len(indices)} ({len(set(indices))} distinct).")
+        return manifest
 
     def verify_file(self, directory: str | os.PathLike, name: str) -> Path:
         """Checks that ``name`` exists beside the manifest with the recorded checksum."""

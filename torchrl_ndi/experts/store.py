@@ -1,6 +1,8 @@
 """Shipped experts: the policy as a TorchRL actor and its demonstrations, checked on load."""
 from __future__ import annotations
 
+import hashlib
+import json
 import logging
 import os
 from pathlib import Path
@@ -29,6 +31,7 @@ __all__ = [
     "available_experts",
     "load_expert_policy",
     "load_expert_demonstrations",
+    "record_filtered_trajectories",
     "record_trajectories",
     "export_expert",
 ]
@@ -123,6 +126,56 @@ def record_trajectories(
     return torch.cat(episodes, 0)
 
 
+def record_filtered_trajectories(
+    env: EnvBase,
+    policy,
+    *,
+    count: int,
+    demo_seed: int,
+    max_steps: int,
+    exploration: str,
+    max_attempts: int,
+    full_length: bool = True,
+    min_return: float | None = None,
+) -> tuple[TensorDict, list[int]]:
+    """Records ``count`` trajectories that pass a filter, skipping the others.
+
+    Candidate ``i`` (``0, 1, ...``) is recorded as :func:`record_trajectories` does, with env
+    seed ``demo_seed + i``; the kept ones' ``i`` are returned for the manifest's
+    ``demo_indices``, so any of them can be regenerated alone. For tasks whose expert
+    sometimes ends an episode early (Ant-v5's torso leaving its healthy height) or gets stuck
+    (an ant on its back runs all its steps at a low return), this gives demonstrations of the
+    expert's successful episodes; the expert's return statistics are measured separately,
+    on every episode.
+
+    Keyword Args:
+        count: trajectories to keep.
+        demo_seed, max_steps, exploration: as for :func:`record_trajectories`.
+        max_attempts: candidates to try before giving up.
+        full_length: keep only trajectories that run all ``max_steps`` steps.
+        min_return: keep only trajectories with at least this return (``None``: no bound).
+
+    Raises:
+        RuntimeError: fewer than ``count`` trajectories pass within ``max_attempts``.
+    """
+    kept, indices = [], []
+    for i in range(int(max_attempts)):
+        rollout = record_trajectories(env, policy, indices=[i], demo_seed=demo_seed, max_steps=max_steps,
+                                      exploration=exploration)
+        if full_length and rollout.shape[0] < max_steps:
+            continue
+        if min_return is not None and rollout["next", "reward"].sum().item() < min_return:
+            continue
+        kept.append(rollout)
+        indices.append(i)
+        if len(kept) == count:
+            return torch.cat(kept, 0), indices
+    rule = " and ".join(([f"ran all {max_steps} steps"] if full_length else [])
+                        + ([f"returned at least {min_return}"] if min_return is not None else [])) or "passed"
+    raise RuntimeError(f"only {len(kept)} of {max_attempts} trajectories {rule}, fewer than the {count} asked for; "
+                       "raise max_attempts, loosen the filter, or keep every trajectory (demo_filter=all).")
+
+
 def _default_cache_dir() -> Path:
     return Path(os.environ.get("TORCHRL_NDI_CACHE", Path.home() / ".cache" / "torchrl_ndi"))
 
@@ -140,7 +193,7 @@ def load_expert_demonstrations(
     The shipped file is checksum-verified. Where the manifest records more trajectories
     than the file ships, the missing ones are generated from the shipped expert with
     their recorded seeds, cached under ``cache_dir`` (default ``~/.cache/torchrl_ndi`` or
-    ``$TORCHRL_NDI_CACHE``), and their returns checked against the manifest's statistics.
+    ``$TORCHRL_NDI_CACHE``), and their mean return checked against the manifest's (within 4 standard errors plus 5 %).
     """
     manifest, directory = _manifest(env_id, root)
     data, _ = load_demonstrations(manifest.verify_file(directory, DEMOS_FILE))
@@ -153,29 +206,39 @@ def load_expert_demonstrations(
 
 def _generated(manifest: ExpertManifest, root, cache_dir) -> TensorDict:
     cache = Path(cache_dir or _default_cache_dir()) / _folder_name(manifest.env_id)
-    policy_sha = manifest.files[POLICY_FILE][:16]
-    path = cache / f"generated-{policy_sha}-{manifest.shipped_trajectories}-{manifest.num_trajectories}.pt"
+    # the cache key names everything that decides the generated trajectories, so a re-exported
+    # expert (same policy, other seeds or filter) never reads a stale file
+    indices = manifest.trajectory_indices()[manifest.shipped_trajectories:]
+    recipe = {"policy_sha256": manifest.files[POLICY_FILE], "demo_seed": manifest.demo_seed, "indices": indices,
+              "max_steps": manifest.max_steps, "exploration": manifest.demo_exploration}
+    key = hashlib.sha256(json.dumps(recipe, sort_keys=True).encode()).hexdigest()[:16]
+    path = cache / f"generated-{key}.pt"
     if path.is_file():
         try:
             data, meta = load_demonstrations(path)
-            if meta.get("policy_sha256") == manifest.files[POLICY_FILE]:
+            if meta.get("recipe") == recipe:
                 return data
         except ValueError:
             logger.warning("ignoring unreadable demonstration cache %s", path)
     env = make_env(manifest.env_id)
     policy = load_expert_policy(manifest.env_id, root=root)
-    indices = range(manifest.shipped_trajectories, manifest.num_trajectories)
     data = record_trajectories(env, policy, indices=indices, demo_seed=manifest.demo_seed,
                                max_steps=manifest.max_steps, exploration=manifest.demo_exploration)
     returns = torch.stack([data["next", "reward"][data[TRAJECTORY_KEY] == i].sum() for i in indices])
-    tolerance = 4 * manifest.expert_return_std + 0.05 * abs(manifest.expert_return_mean)
-    if (returns - manifest.expert_return_mean).abs().max() > tolerance:
+    # the mean of the generated returns against the manifest's: within 4 standard errors (from the
+    # manifest's std) plus 5 % of the mean. A test on the mean, not on each trajectory, because a
+    # task whose episodes can end early (Ant-v5, Humanoid-v5) has a long lower tail: one short
+    # episode is the expert behaving as measured, while a broken env or version moves the mean.
+    mean = returns.mean().item()
+    tolerance = 4 * manifest.expert_return_std / len(indices) ** 0.5 + 0.05 * abs(manifest.expert_return_mean)
+    if abs(mean - manifest.expert_return_mean) > tolerance:
         raise ValueError(
-            f"Demonstrations generated for {manifest.env_id} have returns {returns.tolist()} while the "
-            f"manifest records {manifest.expert_return_mean:.1f} +- {manifest.expert_return_std:.1f}; this "
-            "environment or library version does not reproduce the expert."
+            f"Demonstrations generated for {manifest.env_id} average {mean:.1f} over {len(indices)} trajectories "
+            f"(returns {[round(r, 1) for r in returns.tolist()]}) while the manifest records "
+            f"{manifest.expert_return_mean:.1f} +- {manifest.expert_return_std:.1f} (allowed difference "
+            f"{tolerance:.1f}); this environment or library version does not reproduce the expert."
         )
-    save_demonstrations(data, path, metadata={"env_id": manifest.env_id, "policy_sha256": manifest.files[POLICY_FILE]})
+    save_demonstrations(data, path, metadata={"env_id": manifest.env_id, "recipe": recipe})
     return data
 
 
@@ -185,7 +248,8 @@ def export_expert(
     """Writes ``policy.pt``, ``demos.pt`` (the first ``shipped_trajectories``) and the manifest with checksums."""
     directory = Path(directory)
     atomic_torch_save({k: v.detach().cpu() for k, v in actor.state_dict().items()}, directory / POLICY_FILE)
-    shipped = demonstrations[demonstrations[TRAJECTORY_KEY] < manifest.shipped_trajectories]
+    first = torch.tensor(manifest.trajectory_indices()[:manifest.shipped_trajectories], dtype=torch.int64)
+    shipped = demonstrations[torch.isin(demonstrations[TRAJECTORY_KEY], first)]
     save_demonstrations(shipped, directory / DEMOS_FILE, metadata={"env_id": manifest.env_id})
     manifest.files = {name: sha256_of(directory / name) for name in (POLICY_FILE, DEMOS_FILE)}
     return manifest.write(directory)

@@ -69,7 +69,7 @@ class BestPolicyEvaluator:
         path: where the best policy is written (atomically).
         select_by: ``"imitation"`` or ``"return"``.
         imitation_reward: the reward transform scoring episodes (needed for ``"imitation"``).
-        keep_dir: where every evaluated policy is also written, as ``policy_<frames>.pt`` in the
+        keep_dir: where every evaluated policy is also written, as ``policy_<frames, 9 digits>.pt`` in the
             same format as ``path`` (``None``, the default, keeps only the best). Kept policies
             can be re-scored later on held-out episodes (:func:`~torchrl_ndi.training.score_policies`),
             which is fairer than the best-so-far pick: a noisy evaluation that happens to run
