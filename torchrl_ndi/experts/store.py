@@ -157,6 +157,20 @@ def record_filtered_trajectories(
 
     Raises:
         RuntimeError: fewer than ``count`` trajectories pass within ``max_attempts``.
+
+    Examples:
+        >>> from torchrl_ndi.agents import make_sac_actor
+        >>> from torchrl_ndi.envs import POINT_REACH_ID, make_env
+        >>> env = make_env(POINT_REACH_ID)
+        >>> actor = make_sac_actor(env.observation_spec["observation"], env.action_spec, hidden_sizes=(16,))
+        >>> demos, kept = record_filtered_trajectories(env, actor, count=2, demo_seed=0, max_steps=10,
+        ...                                            exploration="deterministic", max_attempts=5)
+        >>> kept, demos.shape
+        ([0, 1], torch.Size([20]))
+
+    Reference:
+        Kim et al., "Imitation with Neural Density Models", NeurIPS 2021 (its experiments
+        sub-sample 1, 4, 10 or 25 expert trajectories per task).
     """
     kept, indices = [], []
     for i in range(int(max_attempts)):
