@@ -22,8 +22,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from torchrl_ndi.agents import make_sac_actor
 from torchrl_ndi.envs import make_env
-from torchrl_ndi.experts import (ExpertManifest, expert_directory, export_expert, record_filtered_trajectories,
-                                 record_trajectories)
+from torchrl_ndi.experts import ExpertManifest, expert_directory, export_expert, record_filtered_trajectories
 from torchrl_ndi.training import evaluate_policy
 
 log = logging.getLogger("export_expert")
@@ -56,19 +55,14 @@ def main(cfg: DictConfig) -> None:
     if cfg.demo_filter not in ("all", "full_length"):
         raise ValueError(f"demo_filter must be 'all' or 'full_length', got {cfg.demo_filter!r}.")
     full_length, min_return = cfg.demo_filter == "full_length", cfg.demo_min_return
-    if not full_length and min_return is None:
-        demos = record_trajectories(env, actor, indices=range(cfg.num_trajectories), demo_seed=cfg.demo_seed,
-                                    max_steps=cfg.max_steps, exploration=cfg.demo_exploration)
-        demo_indices, demo_filter = None, "all"
-    else:
-        demos, demo_indices = record_filtered_trajectories(
-            env, actor, count=cfg.num_trajectories, demo_seed=cfg.demo_seed, max_steps=cfg.max_steps,
-            exploration=cfg.demo_exploration, max_attempts=cfg.max_demo_attempts, full_length=full_length,
-            min_return=min_return)
-        demo_filter = ", ".join((["full_length"] if full_length else [])
-                                + ([f"return >= {min_return:g}"] if min_return is not None else []))
-        log.info("kept %d trajectories (%s) of %d recorded: seed offsets %s", len(demo_indices), demo_filter,
-                 demo_indices[-1] + 1, demo_indices)
+    demos, kept = record_filtered_trajectories(
+        env, actor, count=cfg.num_trajectories, demo_seed=cfg.demo_seed, max_steps=cfg.max_steps,
+        exploration=cfg.demo_exploration, max_attempts=max(cfg.max_demo_attempts, cfg.num_trajectories),
+        full_length=full_length, min_return=min_return)
+    demo_filter = ", ".join((["full_length"] if full_length else [])
+                            + ([f"return >= {min_return:g}"] if min_return is not None else [])) or "all"
+    demo_indices = None if demo_filter == "all" else kept  # unfiltered: trajectory i is seed demo_seed + i
+    log.info("kept %d trajectories (%s) of %d recorded: seed offsets %s", len(kept), demo_filter, kept[-1] + 1, kept)
     shipped = cfg.shipped_trajectories if cfg.shipped_trajectories is not None else cfg.num_trajectories
     manifest = ExpertManifest(
         env_id=env_id,

@@ -36,18 +36,12 @@ def main(cfg: DictConfig) -> None:
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
 
-    # ---- The candidates: every kept policy from min_frames on --------------------------------
-    paths = sorted(run_dir.glob(cfg.candidates))
-    paths = [p for p in paths if int(torch.load(p, weights_only=True)["frames"]) >= cfg.min_frames]
-    if not paths:
-        raise FileNotFoundError(f"no policy matches {run_dir / cfg.candidates} with frames >= {cfg.min_frames}; "
-                                "train with eval.keep_policies=true, or lower min_frames.")
-
-    # ---- Score them all on the same held-out episodes ---------------------------------------
+    # ---- Score every kept policy from min_frames on, all on the same held-out episodes --------
     env = make_env(train_cfg.env.name)
     actor = make_sac_actor(env.observation_spec["observation"], env.action_spec,
                            hidden_sizes=tuple(train_cfg.sac.hidden_sizes))
-    scores = score_policies(env, actor, paths, seed=cfg.seed, episodes=cfg.episodes, max_steps=cfg.max_steps)
+    scores = score_policies(env, actor, sorted(run_dir.glob(cfg.candidates)), seed=cfg.seed, episodes=cfg.episodes,
+                            max_steps=cfg.max_steps, min_frames=cfg.min_frames)
     for s in scores:
         log.info("%d frames: training %.1f, held-out %.1f +- %.1f (%d of %d full episodes)", s.frames,
                  s.training_return, s.result.mean_return, s.result.std_return, s.full_episodes, cfg.episodes)

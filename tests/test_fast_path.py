@@ -24,7 +24,7 @@ from torchrl_ndi.agents import (
 )
 from torchrl_ndi.density import MADE
 from torchrl_ndi.objectives import FusedSACLoss
-from torchrl_ndi.training import ReplayBufferState, SACUpdater
+from torchrl_ndi.training import Checkpointer, ReplayBufferState, SACUpdater
 from torchrl_ndi.transforms import DensityReward, GaussianKernelCritic, MIReward, RewardTermTransform, ndi_reward
 
 OBS, ACT = 5, 2
@@ -204,7 +204,7 @@ def test_joint_and_separate_optimiser_layouts_take_the_same_step():
 
 
 @pytest.mark.parametrize("layout", ["separate", "joint"])
-def test_restored_optimisers_keep_the_given_learning_rates_and_the_saved_moments(layout):
+def test_restored_optimisers_keep_the_given_learning_rates_and_the_saved_moments(layout, tmp_path):
     obs, act = _specs()
 
     def updater(**lrs):
@@ -217,10 +217,9 @@ def test_restored_optimisers_keep_the_given_learning_rates_and_the_saved_moments
     old = updater(actor_lr=3e-4, critic_lr=3e-4, alpha_lr=3e-4)
     torch.manual_seed(5)
     old.step(_batch())
-    saved = {name: opt.state_dict() for name, opt in old.optimizers().items()}
+    Checkpointer(tmp_path / "ckpt.pt").save(old.optimizers(), frames=1)
     new = updater(actor_lr=1e-4, critic_lr=2e-4, alpha_lr=5e-4)
-    for name, opt in new.optimizers().items():
-        opt.load_state_dict(saved[name])
+    Checkpointer(tmp_path / "ckpt.pt").restore(new.optimizers())
     lrs = sorted(g["lr"] for opt in new.optimizers().values() for g in opt.param_groups)
     assert lrs == [1e-4, 2e-4, 5e-4]  # the new run's rates, not the checkpoint's 3e-4
     moments = [s["exp_avg"] for opt in new.optimizers().values() for s in opt.state.values()]

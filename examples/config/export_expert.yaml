@@ -11,5 +11,5 @@ demo_exploration: deterministic   # deterministic (mean action) | random (sample
 demo_filter: all             # all: trajectory i is seed demo_seed + i, kept however it ends; full_length: keep
                              # only trajectories of max_steps steps (seeds listed in the manifest's demo_indices)
 demo_min_return: null        # also keep only trajectories with at least this return (null: no bound)
-max_demo_attempts: 100       # candidates tried before giving up, when filtering
+max_demo_attempts: 100       # candidates tried before giving up, when filtering (at least num_trajectories)
 evaluation_episodes: 10

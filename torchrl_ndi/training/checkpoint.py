@@ -104,6 +104,8 @@ class Checkpointer:
 
         Names in ``optional`` may be absent from the checkpoint (e.g. the replay buffer of a
         light checkpoint, see :meth:`save`); those objects keep their current state.
+        Optimisers get their saved moments and step counts but keep their current learning
+        rates, so a run resumed with a smaller ``lr`` uses it.
 
         Raises:
             FileNotFoundError: there is no checkpoint.
@@ -123,6 +125,12 @@ class Checkpointer:
                 "another kind of run. Use another run folder or delete the checkpoint."
             )
         for name, obj in objects.items():
+            # an optimiser keeps the learning rates it was built with (its load_state_dict would
+            # bring back the saved ones): a run resumed with a new rate uses it
+            lrs = [group["lr"] for group in obj.param_groups] if isinstance(obj, torch.optim.Optimizer) else None
             obj.load_state_dict(payload["objects"][name])
+            if lrs is not None:
+                for group, lr in zip(obj.param_groups, lrs):
+                    group["lr"] = lr
         torch.set_rng_state(payload["torch_rng"])
         return payload["counters"]

@@ -65,6 +65,7 @@ def score_policies(
     seed: int,
     episodes: int,
     max_steps: int,
+    min_frames: int = 0,
 ) -> list[PolicyScore]:
     """Scores each saved policy on the same ``episodes`` held-out episodes.
 
@@ -81,12 +82,14 @@ def score_policies(
             and from the exporter's episodes.
         episodes: held-out episodes per policy.
         max_steps: step limit per episode.
+        min_frames: policies saved before this many training frames are skipped.
 
     Returns:
-        One :class:`PolicyScore` per file, in the order given.
+        One :class:`PolicyScore` per file scored, in the order given.
 
     Raises:
-        ValueError: no paths, or a file that is not a policy file (named in the message).
+        ValueError: no policy file from ``min_frames`` on, or a file that is not a policy file
+            (named in the message).
 
     Examples:
         >>> import tempfile, pathlib, torch
@@ -104,16 +107,18 @@ def score_policies(
         Kim et al., "Imitation with Neural Density Models", NeurIPS 2021 (the experts whose
         demonstrations NDI imitates).
     """
-    paths = [Path(p) for p in paths]
-    if not paths:
-        raise ValueError("score_policies got no policy files; check the glob (e.g. policies/policy_*.pt) "
-                         "and that the run was made with eval.keep_policies=true.")
     scores = []
-    for path in paths:
+    for path in map(Path, paths):
         record = _load_policy_file(path)
+        if record["frames"] < min_frames:
+            continue
         actor.load_state_dict(record["actor"])
         env.set_seed(int(seed))
         result = evaluate_policy(env, actor, num_episodes=episodes, max_steps=max_steps)
         scores.append(PolicyScore(path=path, frames=int(record["frames"]),
                                   training_return=float(record["eval_return"]), result=result, max_steps=int(max_steps)))
+    if not scores:
+        raise ValueError(f"score_policies got no policy files saved from {min_frames} frames on; check the glob "
+                         "(e.g. policies/policy_*.pt), min_frames, and that the run was made with "
+                         "eval.keep_policies=true.")
     return scores

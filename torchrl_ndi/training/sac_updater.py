@@ -1,18 +1,11 @@
 """One SAC gradient step (actor, critics, temperature, target networks) on a replay batch."""
 from __future__ import annotations
 
-import functools
-
 import torch
 from tensordict import TensorDictBase
 from torchrl.objectives import SACLoss, SoftUpdate
 
 __all__ = ["SACUpdater"]
-
-
-def _set_learning_rates(optimizer: torch.optim.Optimizer, *, lrs: list[float]) -> None:
-    for group, lr in zip(optimizer.param_groups, lrs):
-        group["lr"] = lr
 
 
 class SACUpdater:
@@ -29,8 +22,8 @@ class SACUpdater:
 
     Keyword Args:
         actor_lr, critic_lr, alpha_lr: Adam learning rates (SAC: ``3e-4`` each). They also hold
-            after a checkpoint restore (``load_state_dict`` of the optimisers keeps the moments
-            and step counts but not the saved rates), so a run can be resumed with smaller ones.
+            after :meth:`Checkpointer.restore <torchrl_ndi.training.Checkpointer.restore>`,
+            which keeps the moments and step counts but not the saved rates.
         optimizer_layout: ``"separate"`` (default): three Adam optimisers (``actor_opt``,
             ``critic_opt``, ``alpha_opt``), as in TorchRL's SAC example; ``"joint"``: one Adam
             (``sac_opt``) with the three as parameter groups (same learning rates, same update
@@ -87,11 +80,6 @@ class SACUpdater:
                 [{"params": params, "lr": lr} for params, lr, _ in groups.values()], **kw)}
         else:
             self._optimizers = {name: torch.optim.Adam(params, lr=lr, **kw) for name, (params, lr, _) in groups.items()}
-        # the learning rates given here win over a restored checkpoint's (Adam's load_state_dict
-        # would bring back the saved ones): resuming with a new ``actor_lr`` uses it
-        for opt in self._optimizers.values():
-            lrs = [group["lr"] for group in opt.param_groups]
-            opt.register_load_state_dict_post_hook(functools.partial(_set_learning_rates, lrs=lrs))
 
     @property
     def actor_opt(self) -> torch.optim.Optimizer | None:
