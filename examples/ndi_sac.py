@@ -44,7 +44,8 @@ from torchrl_ndi.training import (
     make_run_logger,
     resume_frames,
 )
-from torchrl_ndi.transforms import GaussianKernelCritic, LearnedCritic, density_reward_floor, ndi_reward
+from torchrl_ndi.metrics import diagnose_reward
+from torchrl_ndi.transforms import DensityRewardShape, GaussianKernelCritic, LearnedCritic, ndi_reward
 
 log = logging.getLogger("ndi_sac")
 
@@ -94,14 +95,24 @@ def main(cfg: DictConfig) -> float:
         raise ValueError(f"reward.critic must be 'fixed' or 'learned', got {cfg.reward.critic!r}.")
     critic = critic.to(device)
     critic.fit_standardization(demos["observation"])
-    floor = density_reward_floor(density, demos, margin=cfg.reward.floor_margin)
+    # the map log q -> reward, from robust statistics of the expert's own log q ("log": the paper's)
+    reward_shape = DensityRewardShape.from_demonstrations(density, demos, kind=cfg.reward.shape,
+                                                          floor_quantile=cfg.reward.floor_quantile,
+                                                          floor_margin=cfg.reward.floor_margin)
+    log.info("density reward: %s", reward_shape)
     reward_transform = ndi_reward(density, critic, lambda_f=cfg.reward.lambda_f, gamma=cfg.sac.gamma,
-                                  reward_floor=floor, absorbing_states=cfg.reward.absorbing_states,
-                                  cache_density_reward=cfg.reward.cache_density)
+                                  reward_shape=reward_shape, absorbing_states=cfg.reward.absorbing_states,
+                                  mi_marginals=cfg.reward.mi_marginals, cache_density_reward=cfg.reward.cache_density)
 
-    # ---- Environments, SAC agent and its loss ------------------------------------------------
+    # ---- Environments, and a check of the reward before the long run --------------------------
     train_env = make_env(cfg.env.name, device=device, seed=cfg.seed)
     eval_env = make_env(cfg.env.name, device=device, seed=cfg.seed + 10_000)
+    if cfg.reward.diagnose:
+        diagnostic = diagnose_reward(reward_transform[0].reward, demos, make_env(cfg.env.name, device=device),
+                                     floor=reward_shape.floor, max_steps=cfg.env.max_episode_steps, seed=cfg.seed)
+        diagnostic.write(run_dir / "reward_diagnostic.md")
+        log.info("reward diagnostic (%s), also in %s:\n%s", "passed" if diagnostic.passed else "FAILED",
+                 run_dir / "reward_diagnostic.md", diagnostic.to_markdown())
     obs_spec, action_spec = train_env.observation_spec["observation"], train_env.action_spec
     actor = make_sac_actor(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes), device=device)
     qvalue = make_sac_qvalue(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes), device=device)

@@ -10,7 +10,7 @@ from torchrl_ndi.density import MADE
 from torchrl_ndi.envs import POINT_REACH_ID, make_env
 from torchrl_ndi.objectives import DensityNLLLoss
 from torchrl_ndi.training import fit_density
-from torchrl_ndi.transforms import DensityReward, GaussianKernelCritic, MIReward
+from torchrl_ndi.transforms import DensityReward, DensityRewardShape, GaussianKernelCritic, MIReward, density_reward_floor
 
 from conftest import make_batch
 
@@ -110,3 +110,78 @@ def test_density_reward_bad_input():
     env = make_env(POINT_REACH_ID).append_transform(DensityReward(MADE(3, 2, hidden_sizes=(8,))))
     with pytest.raises(ValueError, match="observations of size 3"):
         env.rollout(2)
+
+
+def _one_demo_made():
+    torch.manual_seed(0)
+    demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=1, seed=0)
+    made = MADE(2, 2, hidden_sizes=(64, 64))
+    fit_density(DensityNLLLoss(made), demos, epochs=100, lr=1e-3, progress=False)
+    return made, demos
+
+
+def test_robust_reward_ranks_expert_above_perturbed_above_random_without_a_flat_floor():
+    # issue 15: from one demonstration, the reward must still order states by how close they are
+    # to the expert's and keep a slope far from them (no flat floor over random states)
+    made, demos = _one_demo_made()
+    shape = DensityRewardShape.from_demonstrations(made, demos)
+    reward = DensityReward(made, shape=shape)
+    held_out = expert_demonstrations(POINT_REACH_ID, num_trajectories=5, seed=1)
+    g = torch.Generator().manual_seed(0)
+    obs, act = held_out["observation"], held_out["action"]
+    std = torch.cat([demos["observation"], demos["action"]], -1).std(0)
+    noise = torch.randn(obs.shape[0], 4, generator=g) * 0.5 * std
+    perturbed = (obs + noise[:, :2], (act + noise[:, 2:]).clamp(-1, 1))
+    env = make_env(POINT_REACH_ID, seed=3)
+    rand = torch.cat([env.rollout(50).reshape(-1) for _ in range(10)])
+    r_e = reward.reward(obs, act).squeeze(-1)
+    r_p = reward.reward(*perturbed).squeeze(-1)
+    r_r = reward.reward(rand["observation"], rand["action"]).squeeze(-1)
+    medians = (r_e.median().item(), r_p.median().item(), r_r.median().item())  # measured: -0.56, -0.92, -2.55
+    assert medians[0] > medians[1] + 0.2 and medians[1] > medians[2] + 1.0, medians
+    assert (r_e[:, None] > r_p[None, :]).float().mean() > 0.6  # AUC expert vs perturbed
+    assert (r_e[:, None] > r_r[None, :]).float().mean() > 0.9  # AUC expert vs random
+    assert (r_p[:, None] > r_r[None, :]).float().mean() > 0.7  # AUC perturbed vs random
+    assert (r_r <= shape.floor + 1e-3).float().mean() < 0.01  # no flat floor
+    assert r_r.unique().numel() > 0.9 * r_r.numel()  # random states stay distinguished (a slope)
+    assert shape.floor <= r_r.min() and r_e.max() <= 0.0  # bounded: (floor, 0]
+    # the same pairs through the raw log q with the literal floor: most random pairs sit on it
+    literal = DensityReward(made, clip_min=density_reward_floor(made, demos, margin=20.0, quantile=0.0))
+    flat = literal.reward(rand["observation"], rand["action"]).squeeze(-1)
+    assert (flat == flat.min()).float().mean() > (r_r == r_r.min()).float().mean()
+
+
+def test_reward_shape_is_monotone_bounded_and_its_floor_ignores_one_outlier():
+    log_q = torch.cat([torch.randn(999) * 3 + 20.0, torch.tensor([-504.0])])  # one first-step outlier
+    robust = DensityRewardShape.from_log_probs(log_q)
+    x = torch.linspace(-1e7, 40.0, 10001)
+    r = robust(x)
+    assert bool((r[1:] >= r[:-1]).all()) and bool((r <= 0).all()) and r.min() >= robust.floor
+    assert robust(torch.tensor([20.0])).item() == pytest.approx(-0.527, abs=0.01)  # the median's reward
+    literal = DensityRewardShape.from_log_probs(log_q, kind="log", floor_quantile=0.01, floor_margin=20.0)
+    assert -40.0 < literal.floor < -5.0  # 1 % quantile (~13) minus 20, not -524
+    assert literal(torch.tensor([-1e4])).item() == literal.floor
+    with pytest.raises(ValueError, match="kind must be one of"):
+        DensityRewardShape.from_log_probs(log_q, kind="tanh")
+    with pytest.raises(ValueError, match="not both"):
+        DensityReward(MADE(2, 1, hidden_sizes=(8,)), shape=robust, clip_min=-1.0)
+
+
+def test_cached_reward_rows_written_before_the_transform_are_scored():
+    # issue 15, bug: rows that entered the buffer without the cache read back as a cached 0.0
+    made = MADE(3, 2, hidden_sizes=(8, 8))
+    rb = TensorDictReplayBuffer(storage=LazyTensorStorage(200), batch_size=100)
+    first, second = make_batch(50), make_batch(50)
+    rb.extend(first)
+    transform = DensityReward(made, cache_key=("next", "density_reward"))
+    rb.append_transform(transform)
+    rb.extend(second)
+    sample = rb.sample()
+    expected = made.log_prob(sample["observation"], sample["action"]).unsqueeze(-1)
+    torch.testing.assert_close(sample["next", "reward"], expected, rtol=1e-5, atol=1e-5)
+    assert (sample["index"] < 50).any() and (sample["index"] >= 50).any()
+    # and a stored term without its flag (an older checkpoint's rows) is recomputed, not trusted
+    stale = make_batch(8)
+    stale["next", "density_reward"] = torch.zeros(8, 1)
+    out = DensityReward(made, cache_key=("next", "density_reward"))(stale)
+    torch.testing.assert_close(out["next", "reward"], made.log_prob(stale["observation"], stale["action"]).unsqueeze(-1))

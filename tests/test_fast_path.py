@@ -135,7 +135,8 @@ def test_make_sac_loss_switches_and_their_errors():
     assert type(make_sac_loss(actor, qvalue, action_spec=act, implementation="torchrl")[0]) is SACLoss
     loss, _ = make_sac_loss(actor, qvalue, action_spec=act, matmul_dtype="float32")
     assert loss.matmul_dtype == torch.float32
-    assert make_sac_loss(actor, qvalue, action_spec=act)[0].matmul_dtype == default_matmul_dtype("cpu")
+    assert make_sac_loss(actor, qvalue, action_spec=act)[0].matmul_dtype == torch.float32  # the default
+    assert make_sac_loss(actor, qvalue, action_spec=act, matmul_dtype="auto")[0].matmul_dtype == default_matmul_dtype("cpu")
     with pytest.raises(ValueError, match="implementation"):
         make_sac_loss(actor, qvalue, action_spec=act, implementation="jax")
     with pytest.raises(ValueError, match="only used by implementation='fused'"):

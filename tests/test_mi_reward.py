@@ -35,7 +35,8 @@ def test_mi_reward_matches_hand_computation():
         over_next = sum(math.exp(f(s[i], s_next[j])) for j in others) / 2
         expected.append(lam * (gamma * f(s[i], s_next[i]) - gamma / math.e * (over_states + over_next)))
 
-    out = MIReward(GaussianKernelCritic(1), lambda_f=lam, gamma=gamma)(_one_d_batch(s, s_next))
+    out = MIReward(GaussianKernelCritic(1), lambda_f=lam, gamma=gamma, marginals="batch",
+                   standardization="critic")(_one_d_batch(s, s_next))
     torch.testing.assert_close(out["next", "reward"].squeeze(-1), torch.tensor(expected), rtol=1e-5, atol=1e-6)
 
 
@@ -72,7 +73,8 @@ def test_mi_reward_pays_for_spreading_out():
 
 def test_mi_reward_on_replay_buffer_and_env():
     rb = TensorDictReplayBuffer(
-        storage=LazyTensorStorage(64), batch_size=16, transform=MIReward(GaussianKernelCritic(3), lambda_f=1.0)
+        storage=LazyTensorStorage(64), batch_size=16,
+        transform=MIReward(GaussianKernelCritic(3), lambda_f=1.0, marginals="batch", standardization="critic"),
     )
     rb.extend(make_batch(64))
     sample = rb.sample()
@@ -123,3 +125,41 @@ def test_learned_critic_learns_dependence_with_nwj():
     # true I(s; s') for s' = s + 0.3 eps in 2-D: 2 * 0.5 * log(1 + 1 / 0.09) = 2.49 nats
     assert start < 0.5
     assert 1.2 < sum(estimates) / 5 < 2.49 + 0.1  # a lower bound that has learned most of it
+
+
+def test_recent_marginals_come_from_the_last_written_transitions():
+    # issue 15: the marginals are the current policy's, i.e. the newest transitions, not the
+    # whole buffer; states are measured in the marginals' own spread
+    critic = GaussianKernelCritic(3)
+    t = MIReward(critic, lambda_f=1.0, memory_size=32)
+    rb = TensorDictReplayBuffer(storage=LazyTensorStorage(200), batch_size=16, transform=t)
+    old, new = make_batch(100), make_batch(50)
+    new["observation"] += 5.0
+    new["next", "observation"] += 5.0
+    rb.extend(old)
+    rb.extend(new)
+    recent_s, recent_n = new["observation"][-32:], new["next", "observation"][-32:]
+    torch.testing.assert_close(t._memory_states, recent_s)
+    sample = rb.sample()
+    pool = torch.cat([recent_s, recent_n])
+    expected = mi_reward_terms(critic, sample["observation"], sample["next", "observation"], gamma=0.99,
+                               marginal_states=recent_s, marginal_next_states=recent_n,
+                               standardization=(pool.mean(0), pool.std(0)))
+    torch.testing.assert_close(sample["next", "reward"].squeeze(-1), expected)
+
+
+def test_mi_term_stays_small_off_a_narrow_experts_support():
+    # issue 15: a critic standardised by a narrow expert (std 0.003 in a coordinate) made
+    # lambda_f * r_f reach tens on other states; in the marginals' own units it stays of order lambda_f
+    torch.manual_seed(0)
+    expert = torch.randn(1000, 3) * torch.tensor([1.0, 0.003, 0.5])
+    critic = GaussianKernelCritic(3)
+    critic.fit_standardization(expert)
+    steps = torch.randn(256, 3).cumsum(0) * 0.1  # a random walk far from the expert's support
+    states, next_states = steps[:-1], steps[1:]
+    r_expert_units = 0.005 * mi_reward_terms(critic, states, next_states, gamma=0.99)
+    t = MIReward(critic, lambda_f=0.005)
+    r = t.term(TensorDict(observation=states, batch_size=[255]),
+               TensorDict(observation=next_states, batch_size=[255])).squeeze(-1)
+    assert r_expert_units.min() < -1.0  # the defect this guards against
+    assert r.abs().max() < 0.02 and r.max() <= 0.005 * 0.99  # r_f <= gamma with the fixed critic

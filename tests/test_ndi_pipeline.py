@@ -31,10 +31,14 @@ def test_sac_loss_reads_the_ndi_reward_from_the_replay_buffer():
                                   action_spec=act_spec)
     rb = TensorDictReplayBuffer(storage=LazyTensorStorage(1000), batch_size=64,
                                 transform=ndi_reward(made, critic, lambda_f=0.005, reward_floor=floor))
-    rb.extend(env.rollout(200, break_when_any_done=False).reshape(-1))
+    data = env.rollout(200, break_when_any_done=False).reshape(-1)
+    rb.extend(data)
     batch = rb.sample()
+    # the MI marginals are the transitions written last, in their own units (MIReward's defaults)
+    pool = torch.cat([data["observation"], data["next", "observation"]])
     expected = made.log_prob(batch["observation"], batch["action"]).clamp_min(floor) + 0.005 * mi_reward_terms(
-        critic, batch["observation"], batch["next", "observation"], gamma=0.99)
+        critic, batch["observation"], batch["next", "observation"], gamma=0.99, marginal_states=data["observation"],
+        marginal_next_states=data["next", "observation"], standardization=(pool.mean(0), pool.std(0)))
     expected = torch.where(batch["next", "terminated"].squeeze(-1), expected + 0.99 * floor / 0.01, expected)
     torch.testing.assert_close(batch["next", "reward"].squeeze(-1), expected)
 

@@ -24,8 +24,13 @@ reward:
   critic: fixed         # fixed (Gaussian kernel) | learned (NWJ)
   bandwidth: 1.0        # fixed critic: kernel width in state std-devs
   critic_lr: 3.0e-4     # learned critic
-  floor_margin: 20.0    # log q floor = min expert log q - margin (nats)
+  shape: robust         # robust: -log(1 + softplus(-z)), z = (log q - expert median) / expert spread, sloped
+                        # everywhere, in (-13.8, 0]; log: the paper's literal log q, floored (docs: design)
+  floor_quantile: 0.01  # shape=log: floor = this quantile of the expert's log q - floor_margin
+  floor_margin: 20.0    # shape=log: nats below that quantile
+  mi_marginals: recent  # recent: the last 1000 transitions written (the current policy); batch: the sampled batch
   absorbing_states: true
+  diagnose: true        # score expert, perturbed-expert and random pairs first: run folder's reward_diagnostic.md
   cache_density: true   # log q computed once per transition, when it enters the replay buffer
 
 sac:
@@ -42,7 +47,7 @@ sac:
   alpha_lr: 3.0e-4
   hidden_sizes: [256, 256]
   implementation: fused    # fused: FusedSACLoss, SACLoss's losses as one pass of tensor code; torchrl: SACLoss itself
-  matmul_dtype: auto       # fused only: auto (bfloat16 where the device multiplies it natively), bfloat16, float32
+  matmul_dtype: float32    # fused only: float32 (default: bfloat16 slowed Hopper learning, issue 15), bfloat16, auto
   optimizer_layout: joint  # joint: one Adam with three parameter groups; separate: three (runs checkpointed before 2026-12-13)
   lean_policy: true        # collect with TanhNormalSampler (the actor's own draws, less overhead per step)
 

@@ -18,7 +18,7 @@ sac:                    # Haarnoja et al. (2018) defaults
   alpha_lr: 3.0e-4
   hidden_sizes: [256, 256]
   implementation: fused    # fused: FusedSACLoss, SACLoss's losses as one pass of tensor code; torchrl: SACLoss itself
-  matmul_dtype: auto       # fused only: auto (bfloat16 where the device multiplies it natively), bfloat16, float32
+  matmul_dtype: float32    # fused only: float32 (default: bfloat16 slowed Hopper learning, issue 15), bfloat16, auto
   optimizer_layout: joint  # joint: one Adam with three parameter groups; separate: three (runs checkpointed before 2026-12-13)
   lean_policy: true        # collect with TanhNormalSampler (the actor's own draws, less overhead per step)
 

@@ -105,7 +105,7 @@ def make_sac_loss(
     target_entropy: str | float = "auto",
     action_spec: TensorSpec | None = None,
     implementation: str = "fused",
-    matmul_dtype: torch.dtype | str | None = None,
+    matmul_dtype: torch.dtype | str | None = "float32",
 ) -> tuple[SACLoss, SoftUpdate]:
     """SAC's loss (v2: two Q-nets, no V-net) and its target updater.
 
@@ -119,10 +119,12 @@ def make_sac_loss(
             ``benchmarks/results/sac_throughput.md``, 1.3x the env steps per second in float32 and
             1.6x with bfloat16 matmuls); ``"torchrl"``:
             TorchRL's :class:`~torchrl.objectives.SACLoss` itself (any network structure).
-        matmul_dtype: for ``"fused"``: ``"bfloat16"``, ``"float32"``, or ``None``/``"auto"``
-            (default: bfloat16 where the device multiplies it natively, see
-            :func:`~torchrl_ndi.agents.default_matmul_dtype`). Must be left unset for
-            ``"torchrl"``, which runs in the parameters' dtype.
+        matmul_dtype: for ``"fused"``: ``"float32"`` (default), ``"bfloat16"``, or
+            ``None``/``"auto"`` (bfloat16 where the device multiplies it natively, see
+            :func:`~torchrl_ndi.agents.default_matmul_dtype`). float32 is the default because
+            bfloat16 matmuls, faster per update, learned Hopper-v5 far more slowly at 100k-300k
+            env steps (issue 15; ``benchmarks/results/learner_vs_sb3/``). For ``"torchrl"``
+            it must be ``"float32"``, ``"auto"`` or ``None``: that loss runs in the parameters' dtype.
 
     Examples:
         >>> from torchrl.envs import GymEnv
@@ -139,7 +141,7 @@ def make_sac_loss(
     kwargs = {}
     if implementation == "fused":
         kwargs["matmul_dtype"] = parse_matmul_dtype(matmul_dtype)
-    elif matmul_dtype not in (None, "auto"):
+    elif matmul_dtype not in (None, "auto", "float32", torch.float32):
         raise ValueError(f"matmul_dtype={matmul_dtype!r} is only used by implementation='fused'; TorchRL's "
                          "SACLoss runs in the parameters' dtype.")
     from torchrl_ndi.objectives.fused_sac import FusedSACLoss  # here: objectives imports agents

@@ -60,6 +60,14 @@ class DensityModel(nn.Module):
         """Constructor keyword arguments, saved beside the weights by :func:`save_density`."""
         raise NotImplementedError
 
+    def sharpness_parameters(self) -> list[nn.Parameter]:
+        """Parameters that set the model's overall sharpness, fitted at their own learning rate.
+
+        :func:`~torchrl_ndi.training.fit_density` steps them at ``gain_lr`` instead of ``lr``.
+        None by default; :class:`~torchrl_ndi.density.EnergyModel` returns its output gain.
+        """
+        return []
+
     @torch.no_grad()
     def fit_standardization(
         self, observation: torch.Tensor, action: torch.Tensor, *, min_scale: float = 1e-3

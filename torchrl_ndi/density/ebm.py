@@ -24,7 +24,12 @@ class EnergyModel(DensityModel):
     Defaults follow appendix B of the paper: two hidden layers of 256 tanh units,
     spectral normalisation on every layer. With every layer 1-Lipschitz the score
     ``-grad E`` would be bounded by 1 in standardised units; a learned scalar gain on the
-    output lets the model be as sharp as the data needs.
+    output (a log-gain, :meth:`sharpness_parameters`) lets the model be as sharp as the data
+    needs. :func:`~torchrl_ndi.training.fit_density` fits that one scalar at its own learning
+    rate (``gain_lr=1e-2``): at the paper's ``1e-4`` for everything, Adam moves a log-gain by
+    at most about ``1e-4`` a step, so over 200 epochs of one demonstration the gain stayed
+    at 1.1-1.4 and the learned score on a 2-D Gaussian had 0.14-0.22 of the true magnitude
+    (``tests/test_ebm_scale.py`` checks it is within 20 %).
 
     Args:
         observation_dim: size of the observation.
@@ -71,6 +76,11 @@ class EnergyModel(DensityModel):
             "hidden_sizes": list(self.hidden_sizes),
             "spectral_norm": self.spectral_norm,
         }
+
+    def sharpness_parameters(self) -> list[nn.Parameter]:
+        """The output log-gain (with spectral normalisation; none without)."""
+        out = self.net[-1]
+        return [out.log_gain] if isinstance(out, GainLinear) else []
 
     def energy(self, z: torch.Tensor) -> torch.Tensor:
         """Energy of standardised inputs, shape ``[..., input_dim]`` -> ``[...]``."""

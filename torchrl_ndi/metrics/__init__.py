@@ -2,11 +2,15 @@
 from torchrl_ndi.metrics.aggregates import AggregateEstimate, interquartile_mean, iqm_with_ci
 from torchrl_ndi.metrics.imitation_kl import expected_policy_kl, gaussian_kl, policy_kl
 from torchrl_ndi.metrics.random_policy import StandardNormalPolicy
+from torchrl_ndi.metrics.reward_diagnostic import RewardDiagnostic, RewardGroupStatistics, diagnose_reward
 from torchrl_ndi.metrics.sample_efficiency import steps_to_threshold
 from torchrl_ndi.metrics.scores import normalized_score
 
 __all__ = [
     "AggregateEstimate",
+    "RewardDiagnostic",
+    "RewardGroupStatistics",
+    "diagnose_reward",
     "StandardNormalPolicy",
     "expected_policy_kl",
     "gaussian_kl",

@@ -56,8 +56,9 @@ class FusedSACLoss(SACLoss):
         qvalue_network: the Q-network (duplicated ``num_qvalue_nets`` times, as in SACLoss).
 
     Keyword Args:
-        matmul_dtype: dtype of the matmuls, ``torch.float32`` or ``torch.bfloat16``; ``None``
-            (default) for :func:`~torchrl_ndi.agents.default_matmul_dtype` of the parameters' device.
+        matmul_dtype: dtype of the matmuls, ``torch.float32`` (default) or ``torch.bfloat16``;
+            ``None`` for :func:`~torchrl_ndi.agents.default_matmul_dtype` of the parameters' device.
+            bfloat16 is opt-in: it learned Hopper-v5 far more slowly at real horizons (issue 15).
         **kwargs: every other :class:`~torchrl.objectives.SACLoss` keyword.
 
     Examples:
@@ -75,7 +76,7 @@ class FusedSACLoss(SACLoss):
         ['alpha', 'entropy', 'loss_actor', 'loss_alpha', 'loss_qvalue']
     """
 
-    def __init__(self, actor_network, qvalue_network, *, matmul_dtype: torch.dtype | None = None, **kwargs) -> None:
+    def __init__(self, actor_network, qvalue_network, *, matmul_dtype: torch.dtype | str | None = torch.float32, **kwargs) -> None:
         super().__init__(actor_network, qvalue_network, **kwargs)
         if self._version != 2:
             raise ValueError("FusedSACLoss implements SAC v2 (no value network); drop value_network or use SACLoss.")

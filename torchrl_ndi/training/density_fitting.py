@@ -19,6 +19,7 @@ def fit_density(
     epochs: int = 200,
     batch_size: int = 256,
     lr: float = 1e-4,
+    gain_lr: float = 1e-2,
     validation_fraction: float = 0.1,
     seed: int = 0,
     standardize: bool = True,
@@ -41,6 +42,11 @@ def fit_density(
         epochs: passes over the training split.
         batch_size: pairs per gradient step.
         lr: Adam learning rate.
+        gain_lr: Adam learning rate of the model's
+            :meth:`~torchrl_ndi.density.DensityModel.sharpness_parameters` (an EBM's output
+            log-gain); default ``1e-2``, so that one scalar can reach the data's scale within the
+            paper's budget (see :class:`~torchrl_ndi.density.EnergyModel`). Models without such
+            parameters (MADE) ignore it.
         validation_fraction: share of pairs held out, in ``[0, 1)``; ``0`` disables it.
         seed: seeds the split, the batch order and the model's random draws.
         standardize: set the model's standardisation from the training split.
@@ -76,7 +82,13 @@ def fit_density(
     train, val = split_data(data, validation_fraction, generator)
     if standardize:
         density.fit_standardization(train.get(keys.observation), train.get(keys.action))
+    if not (lr > 0 and gain_lr > 0):
+        raise ValueError(f"lr and gain_lr must be > 0, got lr={lr}, gain_lr={gain_lr}.")
+    sharp = {id(p) for p in density.sharpness_parameters()}
+    groups = [{"params": [p for p in density.parameters() if id(p) not in sharp], "lr": lr}]
+    if sharp:
+        groups.append({"params": density.sharpness_parameters(), "lr": gain_lr})
     return fit_loss_module(
-        loss_module, train, val, parameters=density.parameters(), state_module=density, epochs=epochs,
+        loss_module, train, val, parameters=groups, state_module=density, epochs=epochs,
         batch_size=batch_size, lr=lr, seed=seed, progress=progress, desc=f"fit {type(density).__name__}",
     )

@@ -3,14 +3,18 @@ from torchrl_ndi.transforms.absorbing import AbsorbingStateReward
 from torchrl_ndi.transforms.critics import GaussianKernelCritic, LearnedCritic, MICritic
 from torchrl_ndi.transforms.density_reward import DensityReward
 from torchrl_ndi.transforms.discriminator_reward import DiscriminatorReward, DiscriminatorRewardForm
-from torchrl_ndi.transforms.mi_reward import MIReward, mi_reward_terms
+from torchrl_ndi.transforms.mi_reward import MIMarginals, MIReward, MIStandardization, mi_reward_terms
 from torchrl_ndi.transforms.ndi_reward import density_reward_floor, ndi_reward
+from torchrl_ndi.transforms.reward_shape import DensityRewardShape, RewardShape, expert_log_prob_statistics
 from torchrl_ndi.transforms.support_reward import SupportReward, median_sigma
 from torchrl_ndi.transforms.reward_term import RewardMode, RewardTermTransform
 
 __all__ = [
     "AbsorbingStateReward",
     "DensityReward",
+    "DensityRewardShape",
+    "RewardShape",
+    "expert_log_prob_statistics",
     "DiscriminatorReward",
     "DiscriminatorRewardForm",
     "SupportReward",
@@ -19,6 +23,8 @@ __all__ = [
     "LearnedCritic",
     "MICritic",
     "MIReward",
+    "MIMarginals",
+    "MIStandardization",
     "RewardMode",
     "RewardTermTransform",
     "density_reward_floor",

@@ -30,14 +30,15 @@ class MICritic(nn.Module):
     @torch.no_grad()
     def fit_standardization(self, states: torch.Tensor, *, min_scale: float = 1e-3) -> None:
         """Sets the standardisation to the mean and std of ``states`` (e.g. the expert's)."""
-        self._check(states)
+        self.check_states(states)
         if states.reshape(-1, self.state_dim).shape[0] < 2:
             raise ValueError("Standardisation needs at least 2 states.")
         flat = states.reshape(-1, self.state_dim)
         self.loc.copy_(flat.mean(0))
         self.scale.copy_(flat.std(0).clamp_min(min_scale))
 
-    def _check(self, states: torch.Tensor) -> None:
+    def check_states(self, states: torch.Tensor) -> None:
+        """Raises a ``ValueError`` unless ``states`` end in the critic's ``state_dim``."""
         if states.shape[-1:] != (self.state_dim,):
             raise ValueError(
                 f"{type(self).__name__} was built for states of size {self.state_dim}, got shape "
@@ -45,7 +46,7 @@ class MICritic(nn.Module):
             )
 
     def standardize(self, states: torch.Tensor) -> torch.Tensor:
-        self._check(states)
+        self.check_states(states)
         return (states - self.loc) / self.scale
 
     def pairwise_standardized(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:

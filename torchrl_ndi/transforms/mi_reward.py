@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import math
+from enum import Enum
 
 import torch
 from tensordict import TensorDictBase
@@ -10,7 +11,7 @@ from tensordict.utils import NestedKey
 from torchrl_ndi.transforms.critics import MICritic
 from torchrl_ndi.transforms.reward_term import RewardMode, RewardTermTransform, next_key
 
-__all__ = ["MIReward", "mi_reward_terms"]
+__all__ = ["MIReward", "MIMarginals", "MIStandardization", "mi_reward_terms"]
 
 
 def mi_reward_terms(
@@ -21,6 +22,7 @@ def mi_reward_terms(
     gamma: float,
     marginal_states: torch.Tensor | None = None,
     marginal_next_states: torch.Tensor | None = None,
+    standardization: tuple[torch.Tensor, torch.Tensor] | None = None,
 ) -> torch.Tensor:
     """``r_f`` for each transition of a flat batch (Kim et al., NeurIPS 2021, Eq. 8).
 
@@ -35,9 +37,22 @@ def mi_reward_terms(
         states: ``s_t``, shape ``[B, D]``.
         next_states: ``s_{t+1}``, shape ``[B, D]``.
 
+    Keyword Args:
+        gamma: the discount of Eq. 8.
+        marginal_states, marginal_next_states: samples of the marginals, ``[M, D]`` each.
+        standardization: ``(loc, scale)`` to standardise every state with before
+            :meth:`~torchrl_ndi.transforms.MICritic.pairwise_standardized`; ``None`` uses the
+            critic's own (:meth:`~torchrl_ndi.transforms.MICritic.pairwise`).
+
     Returns:
         ``r_f`` of shape ``[B]``.
     """
+    def pairwise(x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        if standardization is None:
+            return critic.pairwise(x, y)
+        loc, scale = standardization
+        return critic.pairwise_standardized((x - loc) / scale, (y - loc) / scale)
+
     if marginal_states is None:
         b = states.shape[0]
         if b < 2:
@@ -45,17 +60,51 @@ def mi_reward_terms(
                 "The MI reward estimates its marginal expectations from the other transitions of "
                 f"the batch, which needs at least 2 transitions; got {b}."
             )
-        f = critic.pairwise(states, next_states)  # [j, i] = f(s_j, s'_i)
+        f = pairwise(states, next_states)  # [j, i] = f(s_j, s'_i)
         joint = f.diagonal()  # f(s_i, s'_i)
         exp_f = f.exp()
         diag = exp_f.diagonal()
         over_states = (exp_f.sum(0) - diag) / (b - 1)  # E_{s~}[exp f(s~, s'_i)]
         over_next = (exp_f.sum(1) - diag) / (b - 1)  # E_{s~'}[exp f(s_i, s~')]
     else:
-        joint = critic(states, next_states)
-        over_states = critic.pairwise(marginal_states, next_states).exp().mean(0)
-        over_next = critic.pairwise(states, marginal_next_states).exp().mean(-1)
+        joint = pairwise(states.unsqueeze(-2), next_states.unsqueeze(-2)).reshape(states.shape[0])
+        over_states = pairwise(marginal_states, next_states).exp().mean(0)
+        over_next = pairwise(states, marginal_next_states).exp().mean(-1)
     return gamma * joint - (gamma / math.e) * (over_states + over_next)
+
+
+class MIMarginals(str, Enum):
+    """Where :class:`MIReward` draws ``s~_t, s~_{t+1}``, the imitator's state marginals of Eq. 8.
+
+    * ``RECENT`` (default): the last ``memory_size`` transitions written (to the replay
+      buffer, by ``extend``; or stepped, on an env): the current policy's recent occupancy,
+      which is what the SAELBO's marginals are (the paper: the imitator's own state
+      marginals). Before anything was written, the other transitions of the batch.
+    * ``BATCH``: the other transitions of the sampled batch (leave-one-out means). On a
+      replay buffer that pools every policy of the run since the buffer began.
+    """
+
+    RECENT = "recent"
+    BATCH = "batch"
+
+
+class MIStandardization(str, Enum):
+    """In which units :class:`MIReward`'s critic measures states.
+
+    * ``MARGINALS``: the per-dimension mean and std of the marginal samples (the current
+      policy's own spread), so a fixed kernel critic's ``bandwidth`` is in units of how far the
+      policy itself ranges, and ``r_f`` stays of order one wherever the policy is. With the
+      expert's statistics instead, a narrow expert (std 0.003 in some coordinates) made
+      ``lambda_f * r_f`` reach -28 on random states (median -1.04) against -0.006 on the
+      expert's: the term then dominates the density reward far from the support.
+    * ``CRITIC``: the critic's own standardisation (a learned critic is trained in it).
+    * ``AUTO`` (default): ``MARGINALS`` for a critic without trainable parameters (the fixed
+      :class:`~torchrl_ndi.transforms.GaussianKernelCritic`), ``CRITIC`` otherwise.
+    """
+
+    MARGINALS = "marginals"
+    CRITIC = "critic"
+    AUTO = "auto"
 
 
 class MIReward(RewardTermTransform):
@@ -67,13 +116,14 @@ class MIReward(RewardTermTransform):
 
         r_f = gamma f(s_t, s_{t+1}) - (gamma / e) E[exp f(s~_t, s_{t+1}) + exp f(s_t, s~_{t+1})]
 
-    where ``s~_t, s~_{t+1}`` are drawn from the imitator's own state marginals. Where
-    those come from depends on how the transform is used:
-
-    * on a replay buffer (the idiomatic place): from the *other* transitions of the
-      sampled batch (leave-one-out means), i.e. the policy's recent occupancy;
-    * on an env (``TransformedEnv``): from a FIFO memory of the last ``memory_size``
-      transitions the env produced (the transition itself when the memory is empty).
+    where ``s~_t, s~_{t+1}`` are drawn from the imitator's own state marginals: by default
+    (:class:`MIMarginals` ``RECENT``) a FIFO memory of the last ``memory_size`` transitions,
+    filled when a replay buffer's ``extend`` writes them (this transform's ``inv``, which a
+    replay buffer calls on write) or when an env steps; ``BATCH`` uses the other transitions
+    of the sampled batch instead. States are measured in the marginals' own units
+    (:class:`MIStandardization`), which keeps ``r_f`` of order one: with the fixed critic,
+    ``r_f <= gamma`` always, and ``lambda_f = 0.005`` stays a small regulariser beside the
+    density reward.
 
     ``lambda_f = 0`` adds exactly zero (the critic is not evaluated).
 
@@ -89,7 +139,10 @@ class MIReward(RewardTermTransform):
         out_key: the reward entry, inside ``"next"``. Default ``"reward"``.
         mode: :class:`~torchrl_ndi.transforms.RewardMode`; default ``"add"``, to sum with the
             density reward written before it.
-        memory_size: size of the env-path memory of recent transitions. Default ``1024``.
+        marginals: :class:`MIMarginals` (or its value). Default ``"recent"``.
+        standardization: :class:`MIStandardization` (or its value). Default ``"auto"``.
+        memory_size: how many recent transitions stand for the marginals (about one
+            1000-step episode of the current policy). Default ``1000``.
 
     Examples:
         >>> import torch
@@ -112,7 +165,9 @@ class MIReward(RewardTermTransform):
         observation_key: NestedKey = "observation",
         out_key: NestedKey = "reward",
         mode: RewardMode | str = RewardMode.ADD,
-        memory_size: int = 1024,
+        marginals: MIMarginals | str = MIMarginals.RECENT,
+        standardization: MIStandardization | str = MIStandardization.AUTO,
+        memory_size: int = 1000,
     ) -> None:
         if not isinstance(critic, MICritic):
             raise TypeError(f"critic must be an MICritic, got {type(critic).__name__}.")
@@ -128,26 +183,67 @@ class MIReward(RewardTermTransform):
         self.gamma = float(gamma)
         self.observation_key = observation_key
         self.memory_size = int(memory_size)
+        try:
+            self.marginals = MIMarginals(marginals)
+            standardization = MIStandardization(standardization)
+        except ValueError as err:
+            raise ValueError(f"{err}; marginals must be one of {[m.value for m in MIMarginals]} and "
+                             f"standardization one of {[m.value for m in MIStandardization]}.") from None
+        if standardization is MIStandardization.AUTO:
+            trainable = any(p.requires_grad for p in critic.parameters())
+            standardization = MIStandardization.CRITIC if trainable else MIStandardization.MARGINALS
+        self.standardization = standardization
         self.register_buffer("_memory_states", torch.zeros(0, critic.state_dim), persistent=False)
         self.register_buffer("_memory_next", torch.zeros(0, critic.state_dim), persistent=False)
+
+    def _standardization(self, states: torch.Tensor, next_states: torch.Tensor, marginals: dict):
+        if self.standardization is MIStandardization.CRITIC:
+            return None
+        pool = torch.cat([marginals.get("marginal_states", states), marginals.get("marginal_next_states", next_states)])
+        if pool.shape[0] < 2:
+            pool = torch.cat([pool, states, next_states])
+        return pool.mean(0), pool.std(0).clamp_min(1e-6)
 
     def _term(self, states, next_states, **marginals) -> torch.Tensor:
         batch_shape = states.shape[:-1]
         if self.lambda_f == 0.0:
             return torch.zeros(*batch_shape, 1, device=states.device, dtype=states.dtype)
+        self.critic.check_states(states)
+        self.critic.check_states(next_states)
+        flat_s = states.reshape(-1, states.shape[-1])
+        flat_n = next_states.reshape(-1, next_states.shape[-1])
         with torch.no_grad():
-            r_f = mi_reward_terms(
-                self.critic,
-                states.reshape(-1, states.shape[-1]),
-                next_states.reshape(-1, next_states.shape[-1]),
-                gamma=self.gamma,
-                **marginals,
-            )
+            r_f = mi_reward_terms(self.critic, flat_s, flat_n, gamma=self.gamma,
+                                  standardization=self._standardization(flat_s, flat_n, marginals), **marginals)
         return (self.lambda_f * r_f).reshape(*batch_shape, 1)
 
+    def _memory_marginals(self) -> dict:
+        if self._memory_states.shape[0] == 0:
+            return {}
+        return {"marginal_states": self._memory_states, "marginal_next_states": self._memory_next}
+
+    def _remember(self, flat_s: torch.Tensor, flat_n: torch.Tensor) -> None:
+        self._memory_states = torch.cat([self._memory_states.to(flat_s), flat_s.detach()])[-self.memory_size:]
+        self._memory_next = torch.cat([self._memory_next.to(flat_n), flat_n.detach()])[-self.memory_size:]
+
     def term(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> torch.Tensor:
-        """Replay-buffer path: marginals from the other transitions of the batch."""
-        return self._term(self.read(tensordict, self.observation_key), self.read(next_tensordict, self.observation_key))
+        """Replay-buffer path: marginals from the recent-transition memory (or the rest of the batch)."""
+        states = self.read(tensordict, self.observation_key)
+        next_states = self.read(next_tensordict, self.observation_key)
+        marginals = self._memory_marginals() if self.marginals is MIMarginals.RECENT else {}
+        return self._term(states, next_states, **marginals)
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        # ReplayBuffer.extend: the transitions being written are the current policy's newest
+        # ones, so they become the marginals' memory. (On an env, ``inv`` sees an action
+        # input without "next": nothing to remember.)
+        next_tensordict = tensordict.get("next", None)
+        if self.marginals is MIMarginals.RECENT and next_tensordict is not None and self.lambda_f > 0:
+            states = tensordict.get(self.observation_key, None)
+            next_states = next_tensordict.get(self.observation_key, None)
+            if states is not None and next_states is not None:
+                self._remember(states.reshape(-1, states.shape[-1]), next_states.reshape(-1, states.shape[-1]))
+        return tensordict
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         """Env path: marginals from the FIFO memory of recent transitions."""
@@ -155,17 +251,14 @@ class MIReward(RewardTermTransform):
         next_states = self.read(next_tensordict, self.observation_key)
         flat_s = states.reshape(-1, states.shape[-1])
         flat_n = next_states.reshape(-1, next_states.shape[-1])
-        if self._memory_states.shape[0]:
-            marginals = {"marginal_states": self._memory_states, "marginal_next_states": self._memory_next}
-        elif flat_s.shape[0] > 1:
-            marginals = {}
-        else:
+        marginals = self._memory_marginals()
+        if not marginals and flat_s.shape[0] < 2:
             marginals = {"marginal_states": flat_s, "marginal_next_states": flat_n}
         term = self._term(states, next_states, **marginals)
-        self._memory_states = torch.cat([self._memory_states.to(flat_s), flat_s.detach()])[-self.memory_size :]
-        self._memory_next = torch.cat([self._memory_next.to(flat_n), flat_n.detach()])[-self.memory_size :]
+        self._remember(flat_s, flat_n)
         self._write(next_tensordict, term)
         return next_tensordict
 
     def extra_repr(self) -> str:
-        return f"lambda_f={self.lambda_f}, gamma={self.gamma}, mode={self.mode.value}"
+        return (f"lambda_f={self.lambda_f}, gamma={self.gamma}, mode={self.mode.value}, "
+                f"marginals={self.marginals.value}, standardization={self.standardization.value}")

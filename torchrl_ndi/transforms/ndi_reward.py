@@ -3,29 +3,50 @@ from __future__ import annotations
 
 import torch
 from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
 from torchrl.envs.transforms import Compose
 
 from torchrl_ndi.density.base import DensityModel
 from torchrl_ndi.transforms.absorbing import AbsorbingStateReward
 from torchrl_ndi.transforms.critics import MICritic
 from torchrl_ndi.transforms.density_reward import DensityReward
-from torchrl_ndi.transforms.mi_reward import MIReward
+from torchrl_ndi.transforms.mi_reward import MIMarginals, MIReward
+from torchrl_ndi.transforms.reward_shape import DensityRewardShape, RewardShape, expert_log_prob_statistics
 
 __all__ = ["ndi_reward", "density_reward_floor"]
 
 
 @torch.no_grad()
-def density_reward_floor(density: DensityModel, demonstrations: TensorDictBase, *, margin: float) -> float:
-    """``min log q`` over the expert's own pairs minus ``margin`` nats.
+def density_reward_floor(
+    density: DensityModel,
+    demonstrations: TensorDictBase,
+    *,
+    margin: float,
+    quantile: float = 0.01,
+    observation_key: NestedKey = "observation",
+    action_key: NestedKey = "action",
+) -> float:
+    """The ``quantile`` of ``log q`` over the expert's own pairs minus ``margin`` nats.
 
-    Used as the lower clip of the density reward and as the absorbing-state reward: a
-    state-action pair ``margin`` nats less likely than anything the expert did is
-    already as bad as it gets, and falling is no better than that.
+    The floor of the paper's literal reward (:attr:`RewardShape.LOG
+    <torchrl_ndi.transforms.RewardShape>`): the lower clip of ``log q`` and the absorbing
+    state's reward. A low quantile rather than the minimum: the lowest expert pair is often an
+    outlier (the first step of an episode, measured at -504 against a median of 21 and a 1 %
+    quantile of -11), and a floor set by it made a fall cost about ``floor / (1 - gamma)``,
+    -51,500. ``quantile=0`` gives the minimum.
+
+    Keyword Args:
+        margin: nats below the quantile.
+        quantile: in ``[0, 0.5]``. Default ``0.01``.
+        observation_key, action_key: where the demonstrations hold ``s`` and ``a`` (a loss's
+            ``set_keys`` names).
     """
     if margin < 0:
         raise ValueError(f"margin must be >= 0, got {margin}.")
-    log_q = density.log_prob(demonstrations["observation"], demonstrations["action"])
-    return float(log_q.min()) - float(margin)
+    log_q = expert_log_prob_statistics(density, demonstrations, observation_key=observation_key,
+                                       action_key=action_key)
+    return DensityRewardShape.from_log_probs(log_q, kind=RewardShape.LOG, floor_quantile=quantile,
+                                             floor_margin=margin).floor
 
 
 def ndi_reward(
@@ -34,15 +55,20 @@ def ndi_reward(
     *,
     lambda_f: float = 0.005,
     gamma: float = 0.99,
+    reward_shape: DensityRewardShape | None = None,
     reward_floor: float | None = None,
     absorbing_states: bool = True,
+    mi_marginals: MIMarginals | str = MIMarginals.RECENT,
     cache_density_reward: bool = True,
 ) -> Compose:
     """``Compose(DensityReward, MIReward[, AbsorbingStateReward])``: the reward of NDI's phase 2.
 
     The SAC reward of Kim et al. (NeurIPS 2021, Sec. 3) is
     ``log q(s_t, a_t) + lambda_pi r_pi + lambda_f r_f``; ``r_pi`` is SAC's own entropy
-    bonus, so this transform writes ``log q + lambda_f r_f`` to ``("next", "reward")``.
+    bonus, so this transform writes ``shape(log q) + lambda_f r_f`` to ``("next", "reward")``,
+    where ``shape`` is a :class:`~torchrl_ndi.transforms.DensityRewardShape` (the robust shape
+    by default in ``examples/ndi_sac.py``; the paper's literal, floored ``log q`` with
+    ``RewardShape.LOG`` or ``reward_floor``).
 
     Args:
         density: the fitted density model.
@@ -51,10 +77,15 @@ def ndi_reward(
     Keyword Args:
         lambda_f: MI reward weight (paper: ``0.005``).
         gamma: discount, the same as SAC's.
-        reward_floor: lower clip of ``log q`` and absorbing-state reward
-            (see :func:`density_reward_floor`); ``None`` for no clip.
+        reward_shape: the map ``log q -> reward``
+            (:meth:`DensityRewardShape.from_demonstrations
+            <torchrl_ndi.transforms.DensityRewardShape.from_demonstrations>`); its ``floor`` is
+            the absorbing state's reward. Give it or ``reward_floor``, not both.
+        reward_floor: the raw ``log q`` clipped below at this value, which is also the
+            absorbing-state reward (see :func:`density_reward_floor`); ``None`` for no clip.
         absorbing_states: add :class:`~torchrl_ndi.transforms.AbsorbingStateReward` (needs
-            ``reward_floor``).
+            ``reward_shape`` or ``reward_floor``).
+        mi_marginals: where the MI term's marginals come from (:class:`~torchrl_ndi.transforms.MIMarginals`).
         cache_density_reward: on a replay buffer, compute ``log q`` once per transition when it
             is written (stored at ``("next", "density_reward")``) rather than at every sample;
             the MI term, a statistic of the sampled batch, is always computed at sample time.
@@ -62,22 +93,35 @@ def ndi_reward(
             256 (``benchmarks/results/sac_throughput.md``).
 
     Examples:
+        >>> import torch
         >>> from torchrl_ndi.density import MADE
         >>> from torchrl_ndi.transforms import GaussianKernelCritic, ndi_reward
         >>> t = ndi_reward(MADE(3, 1, hidden_sizes=(8, 8)), GaussianKernelCritic(3), reward_floor=-100.0)
         >>> [type(x).__name__ for x in t]
         ['DensityReward', 'MIReward', 'AbsorbingStateReward']
+        >>> from tensordict import TensorDict
+        >>> from torchrl_ndi.transforms import DensityRewardShape
+        >>> demos = TensorDict(observation=torch.randn(64, 3), action=torch.randn(64, 1), batch_size=[64])
+        >>> density = MADE(3, 1, hidden_sizes=(8, 8))
+        >>> t = ndi_reward(density, GaussianKernelCritic(3),
+        ...                reward_shape=DensityRewardShape.from_demonstrations(density, demos))
+        >>> [type(x).__name__ for x in t]
+        ['DensityReward', 'MIReward', 'AbsorbingStateReward']
     """
+    if reward_shape is not None and reward_floor is not None:
+        raise ValueError("Give reward_shape (its floor is the absorbing reward) or reward_floor, not both.")
     parts = [
-        DensityReward(density, clip_min=reward_floor,
+        DensityReward(density, clip_min=reward_floor, shape=reward_shape,
                       cache_key=("next", "density_reward") if cache_density_reward else None),
-        MIReward(critic, lambda_f=lambda_f, gamma=gamma),
+        MIReward(critic, lambda_f=lambda_f, gamma=gamma, marginals=mi_marginals),
     ]
     if absorbing_states:
-        if reward_floor is None:
+        floor = reward_shape.floor if reward_shape is not None else reward_floor
+        if floor is None:
             raise ValueError(
-                "absorbing_states=True needs a reward_floor (the absorbing state's reward); compute "
-                "one with density_reward_floor(density, demonstrations, margin=...)."
+                "absorbing_states=True needs the absorbing state's reward: pass reward_shape="
+                "DensityRewardShape.from_demonstrations(density, demonstrations) or a reward_floor from "
+                "density_reward_floor(density, demonstrations, margin=...)."
             )
-        parts.append(AbsorbingStateReward(reward_floor, gamma=gamma))
+        parts.append(AbsorbingStateReward(floor, gamma=gamma))
     return Compose(*parts)

@@ -78,8 +78,9 @@ class RewardTermTransform(Transform):
     it is sampled: give it a ``cache_key``. ``ReplayBuffer.extend`` calls the buffer
     transform's ``inv``, which stores the term at ``cache_key`` beside the raw transition (the
     env's reward is left as it is); at sample time the stored term is written to the reward
-    key instead of being recomputed. Rows without it (written before, or by another buffer)
-    are computed as usual. With batch 256 and one update per env step, each stored transition
+    key instead of being recomputed. Rows without it (written before the transform was
+    attached, restored from an older checkpoint, or by another buffer) carry no
+    :attr:`cache_flag_key` and are computed as usual. With batch 256 and one update per env step, each stored transition
     is sampled about 256 times over a run, so this divides the term's cost by about that.
 
     Args:
@@ -126,19 +127,47 @@ class RewardTermTransform(Transform):
             raise KeyError(
                 f"{type(self).__name__} on a batch of transitions needs a 'next' sub-tensordict."
             )
-        term = None if self.cache_key is None else tensordict.get(self.cache_key, None)
-        if term is None:
-            term = self.term(tensordict, next_tensordict)
-        self._write(next_tensordict, term)
+        self._write(next_tensordict, self._cached_or_computed_term(tensordict, next_tensordict))
         return tensordict
 
+    @property
+    def cache_flag_key(self) -> NestedKey | None:
+        """Where a replay buffer marks the rows whose term is stored (``cache_key`` + ``"_cached"``).
+
+        Storages fill an entry they meet for the first time with zeros in the rows written
+        before (rows filled before the transform was attached, or restored from an older
+        checkpoint), so a stored term alone cannot tell a cached ``0.0`` from a missing one: only
+        rows whose flag is set are read from the cache, the others are computed.
+        """
+        if self.cache_key is None:
+            return None
+        key = (self.cache_key,) if isinstance(self.cache_key, str) else tuple(self.cache_key)
+        return (*key[:-1], f"{key[-1]}_cached")
+
+    def _cached_or_computed_term(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> torch.Tensor:
+        if self.cache_key is None:
+            return self.term(tensordict, next_tensordict)
+        term = tensordict.get(self.cache_key, None)
+        flag = tensordict.get(self.cache_flag_key, None)
+        if term is None or flag is None:
+            return self.term(tensordict, next_tensordict)
+        missing = ~flag.reshape(term.shape[:-1])
+        if bool(missing.any()):
+            rows = tensordict[missing]
+            term = term.clone()
+            term[missing] = self.term(rows, rows.get("next")).to(term.dtype)
+        return term
+
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
-        # ReplayBuffer.extend: store the term of a frozen, per-transition reward once. (On an env,
-        # ``inv`` sees the action input of a step, without "next": nothing to do.)
+        # ReplayBuffer.extend: store the term of a frozen, per-transition reward once, with the
+        # flag that says it is there. (On an env, ``inv`` sees the action input of a step,
+        # without "next": nothing to do.)
         if self.cache_key is not None:
             next_tensordict = tensordict.get("next", None)
             if next_tensordict is not None:
-                tensordict.set(self.cache_key, self.term(tensordict, next_tensordict))
+                term = self.term(tensordict, next_tensordict)
+                tensordict.set(self.cache_key, term)
+                tensordict.set(self.cache_flag_key, torch.ones(term.shape[:-1], dtype=torch.bool, device=term.device))
         return tensordict
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:

@@ -1,0 +1,224 @@
+"""Our SAC against Stable-Baselines3's SAC on a task's own reward, same settings, paired seeds.
+
+    # one run (resumable: re-run the same command after an interruption)
+    python benchmarks/learner_vs_sb3.py run --impl ours --env Hopper-v5 --seed 0 --frames 300000 --out /root/learner
+    python benchmarks/learner_vs_sb3.py run --impl sb3  --env Hopper-v5 --seed 0 --frames 300000 --out /root/learner
+    # the table, curves and Welch tests of every finished or partial run under --out
+    python benchmarks/learner_vs_sb3.py report /root/learner --results benchmarks/results/learner_vs_sb3
+
+Settings shared by both (issue 15's protocol): 1 torch thread, 1000 uniformly random frames
+first, batch 256, one gradient update per env step, 256 x 256 ReLU networks for actor and twin
+critics, Adam 3e-4, gamma 0.99, tau 0.005, learned temperature towards -dim(A) from 1.0, replay
+of 1M, and a deterministic evaluation over 5 episodes every 10k env steps on an evaluation env
+seeded ``seed + 10000``.
+
+``--impl ours`` runs ``examples/train_expert.py`` (the library's default SAC; ``--override``
+adds Hydra overrides, e.g. ``sac.implementation=torchrl``); ``--impl sb3`` runs
+``stable_baselines3.SAC`` (``pip install -e ".[bench]"``), checkpointing model and replay buffer
+every 25k steps so it resumes too. Both write ``logs/scalars/eval/return.csv`` (``step,value``)
+in their run folder, which the report reads.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+EVAL_INTERVAL, EVAL_EPISODES, RANDOM_FRAMES, CHECKPOINT_INTERVAL = 10_000, 5, 1000, 25_000
+CURVE = Path("logs") / "scalars" / "eval" / "return.csv"
+
+
+def run_dir(out: Path, impl: str, env: str, seed: int, tag: str) -> Path:
+    return out / env / (impl if not tag else f"{impl}-{tag}") / f"seed{seed}"
+
+
+def run_ours(args: argparse.Namespace, folder: Path) -> None:
+    """The library's default SAC through ``examples/train_expert.py`` (which resumes by itself)."""
+    cmd = [sys.executable, str(ROOT / "examples" / "train_expert.py"), f"env.name={args.env}", f"seed={args.seed}",
+           "threads=1", "progress=false", f"sac.total_frames={args.frames}",
+           f"sac.init_random_frames={RANDOM_FRAMES}", "sac.frames_per_batch=50", "sac.batch_size=256",
+           "sac.utd_ratio=1.0", f"eval.interval={EVAL_INTERVAL}", f"eval.episodes={EVAL_EPISODES}",
+           f"checkpoint.interval={CHECKPOINT_INTERVAL}", f"hydra.run.dir={folder}", *args.override]
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "command.txt").write_text(" ".join(cmd) + "\n")
+    subprocess.run(cmd, check=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+
+
+def _sb3_evaluate(model, env, episodes: int) -> float:
+    returns = []
+    for _ in range(episodes):
+        obs, _ = env.reset()
+        done, total = False, 0.0
+        while not done:
+            action, _ = model.predict(obs, deterministic=True)
+            obs, reward, terminated, truncated, _ = env.step(action)
+            total += float(reward)
+            done = terminated or truncated
+        returns.append(total)
+    return statistics.fmean(returns)
+
+
+def run_sb3(args: argparse.Namespace, folder: Path) -> None:
+    """Stable-Baselines3's SAC with the shared settings, evaluated and checkpointed in chunks."""
+    import gymnasium as gym
+    import torch
+    from stable_baselines3 import SAC
+
+    torch.set_num_threads(1)
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "command.txt").write_text(" ".join([sys.executable, *sys.argv]) + "\n")
+    curve = folder / CURVE
+    curve.parent.mkdir(parents=True, exist_ok=True)
+    state_path, model_path, buffer_path = folder / "state.json", folder / "model.zip", folder / "buffer.pkl"
+    eval_env = gym.make(args.env)
+    if state_path.exists():
+        state = json.loads(state_path.read_text())
+        model = SAC.load(model_path, env=gym.make(args.env), device="cpu")
+        model.load_replay_buffer(buffer_path)
+        # the curve keeps only the evaluations the checkpoint covers (a kill after it repeats them)
+        rows = [r for r in csv.reader(curve.read_text().splitlines()) if r and int(r[0]) <= state["frames"]]
+        curve.write_text("".join(f"{r[0]},{r[1]}\n" for r in rows))
+        eval_env.reset(seed=args.seed + 10_000 + state["frames"])
+    else:
+        state = {"frames": 0}
+        model = SAC("MlpPolicy", gym.make(args.env), learning_rate=3e-4, buffer_size=1_000_000,
+                    learning_starts=RANDOM_FRAMES, batch_size=256, tau=0.005, gamma=0.99, train_freq=1,
+                    gradient_steps=1, ent_coef="auto", policy_kwargs={"net_arch": [256, 256]}, seed=args.seed,
+                    device="cpu")
+        eval_env.reset(seed=args.seed + 10_000)
+        curve.write_text("")
+    start = time.perf_counter()
+    while state["frames"] < args.frames:
+        chunk = min(EVAL_INTERVAL, args.frames - state["frames"])
+        model.learn(total_timesteps=chunk, reset_num_timesteps=False)
+        state["frames"] += chunk
+        value = _sb3_evaluate(model, eval_env, EVAL_EPISODES)
+        with curve.open("a") as f:
+            f.write(f"{state['frames']},{value}\n")
+        print(f"frames {state['frames']}: eval return {value:.1f}, "
+              f"{state['frames'] / (time.perf_counter() - start):.1f} fps", flush=True)
+        if state["frames"] % CHECKPOINT_INTERVAL == 0 or state["frames"] >= args.frames:
+            model.save(folder / "model.tmp.zip")
+            model.save_replay_buffer(folder / "buffer.tmp.pkl")
+            os.replace(folder / "model.tmp.zip", model_path)
+            os.replace(folder / "buffer.tmp.pkl", buffer_path)
+            tmp = folder / "state.tmp.json"
+            tmp.write_text(json.dumps(state))
+            os.replace(tmp, state_path)
+
+
+def read_curve(folder: Path) -> dict[int, float]:
+    path = folder / CURVE
+    if not path.exists():
+        return {}
+    return {int(float(r[0])): float(r[1]) for r in csv.reader(path.read_text().splitlines()) if len(r) >= 2}
+
+
+def report(args: argparse.Namespace) -> None:
+    """Mean [min, max] per implementation at each evaluation, Welch tests, and a curve plot per task."""
+    from scipy import stats
+
+    out = Path(args.out_dir)
+    results = Path(args.results)
+    results.mkdir(parents=True, exist_ok=True)
+    lines = ["# Our SAC against Stable-Baselines3's SAC (issue 15)", "",
+             f"Made by `python benchmarks/learner_vs_sb3.py report {out} --results {results}`; each run's "
+             "command is in `commands.txt`. Protocol: the docstring of `benchmarks/learner_vs_sb3.py`.", ""]
+    commands = []
+    for env_dir in sorted(p for p in out.iterdir() if p.is_dir()):
+        impls = {}
+        for impl_dir in sorted(p for p in env_dir.iterdir() if p.is_dir()):
+            seeds = {}
+            for seed_dir in sorted(impl_dir.glob("seed*")):
+                curve = read_curve(seed_dir)
+                if curve:
+                    seeds[seed_dir.name] = curve
+                    if (seed_dir / "command.txt").exists():
+                        commands.append((seed_dir / "command.txt").read_text().strip())
+            if seeds:
+                impls[impl_dir.name] = seeds
+        if not impls:
+            continue
+        names = sorted(impls)
+        steps = sorted({s for seeds in impls.values() for c in seeds.values() for s in c})
+        lines += [f"## {env_dir.name}", "", "| env steps | " + " | ".join(
+            f"{n} ({len(impls[n])} seeds): mean [min, max]" for n in names) + " |", "|---|" + "---|" * len(names)]
+        for step in steps:
+            cells = []
+            for n in names:
+                vals = [c[step] for c in impls[n].values() if step in c]
+                cells.append(f"{statistics.fmean(vals):.0f} [{min(vals):.0f}, {max(vals):.0f}] (n={len(vals)})"
+                             if vals else "")
+            lines.append(f"| {step} | " + " | ".join(cells) + " |")
+        # per run: the mean of its curve over the evaluations every run reached (area under the curve)
+        common = sorted(set.intersection(*(set(c) for seeds in impls.values() for c in seeds.values())))
+        lines += ["", f"Mean of each run's curve over the {len(common)} evaluations all runs reached "
+                      f"(up to {common[-1] if common else 0} steps):", ""]
+        auc = {n: [statistics.fmean(c[s] for s in common) for c in impls[n].values()] for n in names}
+        for n in names:
+            lines.append(f"- {n}: " + ", ".join(f"{v:.0f}" for v in auc[n]))
+        if "sb3" in auc:
+            for n in names:
+                if n != "sb3" and len(auc[n]) >= 2 and len(auc["sb3"]) >= 2:
+                    t = stats.ttest_ind(auc[n], auc["sb3"], equal_var=False)
+                    lines.append(f"- Welch t-test, {n} vs sb3: t = {t.statistic:.2f}, p = {t.pvalue:.3f}")
+        lines.append("")
+        _plot(impls, env_dir.name, results / f"{env_dir.name}.png")
+        lines += [f"![{env_dir.name}]({env_dir.name}.png)", ""]
+    (results / "commands.txt").write_text("\n".join(commands) + "\n")
+    (results / "README.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+
+
+def _plot(impls: dict[str, dict[str, dict[int, float]]], title: str, path: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for i, (name, seeds) in enumerate(sorted(impls.items())):
+        for j, curve in enumerate(seeds.values()):
+            xs = sorted(curve)
+            ax.plot(xs, [curve[x] for x in xs], color=f"C{i}", alpha=0.8, label=name if j == 0 else None)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel(f"deterministic return ({EVAL_EPISODES} episodes)")
+    ax.set_title(title)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True)
+    r = sub.add_parser("run")
+    r.add_argument("--impl", choices=("ours", "sb3"), required=True)
+    r.add_argument("--env", default="Hopper-v5")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--frames", type=int, default=300_000)
+    r.add_argument("--out", required=True, help="folder of all runs (outside the repository)")
+    r.add_argument("--tag", default="", help="a name for a variant (with --override)")
+    r.add_argument("--override", nargs="*", default=[], help="extra Hydra overrides for --impl ours")
+    s = sub.add_parser("report")
+    s.add_argument("out_dir")
+    s.add_argument("--results", default=str(ROOT / "benchmarks" / "results" / "learner_vs_sb3"))
+    args = p.parse_args()
+    if args.command == "report":
+        report(args)
+        return
+    if args.frames <= 0 or args.frames % EVAL_INTERVAL:
+        raise SystemExit(f"--frames must be a positive multiple of {EVAL_INTERVAL}, got {args.frames}")
+    folder = run_dir(Path(args.out), args.impl, args.env, args.seed, args.tag)
+    (run_ours if args.impl == "ours" else run_sb3)(args, folder)
+
+
+if __name__ == "__main__":
+    main()

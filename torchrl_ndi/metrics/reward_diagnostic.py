@@ -1,0 +1,169 @@
+"""A check of a fitted imitation reward before a long run: expert, perturbed-expert and random states."""
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
+from torchrl.envs import EnvBase
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from torchrl_ndi.atomic_io import atomic_write_text
+
+__all__ = ["RewardDiagnostic", "RewardGroupStatistics", "diagnose_reward"]
+
+
+@dataclass
+class RewardGroupStatistics:
+    """Per-transition reward statistics of one group of state-action pairs."""
+
+    name: str
+    count: int
+    median: float
+    q05: float
+    q95: float
+    at_floor: float
+    """Share of the group's rewards within ``1e-3`` of the floor (a flat floor gives no gradient)."""
+    distinct: float
+    """Distinct reward values per transition (``1.0``: every transition scored differently)."""
+
+
+@dataclass
+class RewardDiagnostic:
+    """What :func:`diagnose_reward` measured, with its ranking checks.
+
+    ``auc[(a, b)]`` is the probability that a random transition of group ``a`` has a higher
+    reward than one of group ``b``; ``checks`` says which of the expected orderings held.
+    """
+
+    groups: list[RewardGroupStatistics]
+    auc: dict[tuple[str, str], float]
+    checks: dict[str, bool] = field(default_factory=dict)
+    floor: float | None = None
+
+    @property
+    def passed(self) -> bool:
+        """Whether every check held."""
+        return all(self.checks.values())
+
+    def to_markdown(self) -> str:
+        """The statistics and checks as a Markdown table and list."""
+        lines = ["| pairs | n | median | 5 % | 95 % | at floor | distinct |", "|---|---|---|---|---|---|---|"]
+        for g in self.groups:
+            lines.append(f"| {g.name} | {g.count} | {g.median:.3f} | {g.q05:.3f} | {g.q95:.3f} | "
+                         f"{100 * g.at_floor:.1f} % | {g.distinct:.2f} |")
+        lines += ["", f"floor: {self.floor}" if self.floor is not None else "floor: none", ""]
+        lines += [f"- P(reward[{a}] > reward[{b}]) = {v:.3f}" for (a, b), v in self.auc.items()]
+        lines += [""] + [f"- [{'x' if ok else ' '}] {name}" for name, ok in self.checks.items()]
+        return "\n".join(lines) + "\n"
+
+    def write(self, path: str | os.PathLike) -> Path:
+        """Writes :meth:`to_markdown` to ``path`` atomically."""
+        return atomic_write_text("# Reward diagnostic\n\n" + self.to_markdown(), path)
+
+
+def _auc(a: torch.Tensor, b: torch.Tensor) -> float:
+    a, b = a[:2000], b[:2000]
+    return ((a[:, None] > b[None, :]).float() + 0.5 * (a[:, None] == b[None, :]).float()).mean().item()
+
+
+@torch.no_grad()
+def diagnose_reward(
+    reward,
+    demonstrations: TensorDictBase,
+    env: EnvBase,
+    *,
+    floor: float | None = None,
+    random_episodes: int = 10,
+    max_steps: int = 1000,
+    perturbation_scales: tuple[float, ...] = (0.1, 0.5),
+    observation_key: NestedKey = "observation",
+    action_key: NestedKey = "action",
+    seed: int = 0,
+) -> RewardDiagnostic:
+    """Scores expert pairs, expert pairs perturbed by noise, and a random policy's pairs.
+
+    Run it on a fitted reward before a long training run: an imitation reward that teaches
+    ranks the expert's own pairs above slightly perturbed ones, those above a random policy's,
+    and keeps distinguishing random pairs (no flat floor). Used on the density reward of Neural
+    Density Imitation (Kim et al., "Imitation with Neural Density Models", NeurIPS 2021); any
+    per-transition reward works.
+
+    Args:
+        reward: a callable ``(observation, action) -> reward`` of shape ``[N]`` or ``[N, 1]``,
+            e.g. :meth:`DensityReward.reward <torchrl_ndi.transforms.DensityReward.reward>`.
+        demonstrations: flat expert transitions.
+        env: the task's env (its action spec gives the random policy and the action bounds).
+
+    Keyword Args:
+        floor: the reward's lower bound, to count pairs sitting on it.
+        random_episodes: episodes of the uniform random policy. Default ``10``.
+        max_steps: step limit of each random episode. Default ``1000``.
+        perturbation_scales: Gaussian noise on the expert's ``(s, a)``, in units of the
+            expert's per-dimension std (actions clipped to their bounds). Default ``(0.1, 0.5)``.
+        observation_key, action_key: where ``s`` and ``a`` live.
+        seed: seeds the noise and the random policy.
+
+    Returns:
+        A :class:`RewardDiagnostic`; ``.to_markdown()`` is the table, ``.write(path)`` saves it.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_ndi.envs import POINT_REACH_ID, make_env
+        >>> from torchrl_ndi.experts import expert_demonstrations
+        >>> from torchrl_ndi.metrics import diagnose_reward
+        >>> demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=1, seed=0)
+        >>> goal = demos["observation"].mean(0)
+        >>> d = diagnose_reward(lambda s, a: -(s - goal).norm(dim=-1), demos, make_env(POINT_REACH_ID),
+        ...                     random_episodes=2, max_steps=50)
+        >>> [g.name for g in d.groups]
+        ['expert', 'expert + 0.1 std', 'expert + 0.5 std', 'random policy']
+    """
+    if random_episodes < 1:
+        raise ValueError(f"random_episodes must be >= 1, got {random_episodes}.")
+    if any(s <= 0 for s in perturbation_scales):
+        raise ValueError(f"perturbation_scales must be > 0, got {perturbation_scales}.")
+    obs, act = demonstrations.get(observation_key), demonstrations.get(action_key)
+    generator = torch.Generator(device=obs.device).manual_seed(int(seed))
+    space = env.action_spec.space
+    low = torch.as_tensor(space.low, device=act.device, dtype=act.dtype)
+    high = torch.as_tensor(space.high, device=act.device, dtype=act.dtype)
+
+    def score(o: torch.Tensor, a: torch.Tensor) -> torch.Tensor:
+        r = torch.as_tensor(reward(o, a)).reshape(o.shape[0])
+        if not bool(torch.isfinite(r).all()):
+            raise ValueError("The reward is not finite on some pairs; check the density and its shape.")
+        return r.float().cpu()
+
+    groups = {"expert": score(obs, act)}
+    o_std, a_std = obs.std(0), act.std(0)
+    for s in perturbation_scales:
+        noisy_o = obs + s * o_std * torch.randn(obs.shape, generator=generator, device=obs.device)
+        noisy_a = act + s * a_std * torch.randn(act.shape, generator=generator, device=act.device)
+        groups[f"expert + {s:g} std"] = score(noisy_o, torch.maximum(torch.minimum(noisy_a, high), low))
+    env.set_seed(int(seed))
+    torch_state = torch.random.get_rng_state()
+    torch.manual_seed(int(seed))
+    with set_exploration_type(ExplorationType.RANDOM):
+        rollouts = [env.rollout(max_steps, break_when_any_done=True).reshape(-1) for _ in range(random_episodes)]
+    torch.random.set_rng_state(torch_state)
+    rand = torch.cat(rollouts)
+    groups["random policy"] = score(rand.get(observation_key).to(obs.device), rand.get(action_key).to(act.device))
+
+    stats = []
+    for name, r in groups.items():
+        q05, med, q95 = torch.quantile(r, torch.tensor([0.05, 0.5, 0.95])).tolist()
+        at_floor = 0.0 if floor is None else (r <= floor + 1e-3).float().mean().item()
+        stats.append(RewardGroupStatistics(name, r.numel(), med, q05, q95, at_floor, r.unique().numel() / r.numel()))
+    names = list(groups)
+    auc = {(a, b): _auc(groups[a], groups[b]) for a, b in zip(names[:-1], names[1:])}
+    auc[("expert", "random policy")] = _auc(groups["expert"], groups["random policy"])
+    checks = {f"{a} ranks above {b} (P > 0.5)": v > 0.5 for (a, b), v in auc.items()}
+    checks["expert ranks above random policy (P > 0.9)"] = auc[("expert", "random policy")] > 0.9
+    if floor is not None:
+        checks["under 10 % of the random policy's pairs on the floor"] = stats[-1].at_floor < 0.1
+    checks["random policy's pairs distinguished (over half distinct)"] = stats[-1].distinct > 0.5
+    return RewardDiagnostic(stats, auc, checks, floor)

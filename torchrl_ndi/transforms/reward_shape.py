@@ -1,0 +1,170 @@
+"""How NDI's density reward is made from ``log q(s, a)``: the paper's literal reward or a robust shape."""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from enum import Enum
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.utils import NestedKey
+
+from torchrl_ndi.density.base import DensityModel
+
+__all__ = ["RewardShape", "DensityRewardShape", "expert_log_prob_statistics"]
+
+#: The robust shape's floor: ``log q`` this many robust spreads below the expert's median. At
+#: ``1e6`` spreads a Gaussian-like ``log q`` is about 1400 standard deviations off the expert's
+#: support in some direction, so in practice every state an agent reaches sits above it and keeps
+#: a slope; the floor only bounds the scale (``-log(1 + 1e6) = -13.8``).
+ROBUST_FLOOR_SPREADS = 1e6
+
+
+class RewardShape(str, Enum):
+    """Which density reward NDI's phase 2 optimises.
+
+    * ``ROBUST`` (default): ``r = -log(1 + softplus(-z))`` with ``z = (log q - m) / s``, where
+      ``m`` and ``s`` are the median and a robust spread (interquartile range / 1.349) of the
+      expert's own ``log q``. It is monotone in ``log q``, about ``0`` to ``-1`` on the
+      expert's pairs, and far from them it falls like ``-log|z|``: a Gaussian-like ``log q``
+      that drops as minus a squared distance gives ``-2 log(distance)``, so every state keeps a
+      slope toward the expert's support instead of sitting at a flat floor. Bounded below at
+      ``z = -1e6`` (``-13.8``), which is also the absorbing state's reward.
+    * ``LOG``: the paper's literal reward ``log q``, clipped below at a floor, the ``floor_quantile``
+      of the expert's ``log q`` minus ``floor_margin`` nats (a quantile, not the minimum: the
+      lowest expert pair is often the first step of an episode, hundreds of nats below the rest).
+    """
+
+    ROBUST = "robust"
+    LOG = "log"
+
+
+def _f32(x: float) -> float:
+    """``x`` rounded to float32, so a float32 reward clipped at it equals it exactly."""
+    return float(torch.tensor(x, dtype=torch.float32))
+
+
+@torch.no_grad()
+def expert_log_prob_statistics(
+    density: DensityModel,
+    demonstrations: TensorDictBase,
+    *,
+    observation_key: NestedKey = "observation",
+    action_key: NestedKey = "action",
+) -> torch.Tensor:
+    """``log q`` of every expert pair of a flat ``demonstrations`` TensorDict, as a 1-D tensor."""
+    for key in (observation_key, action_key):
+        if demonstrations.get(key, None) is None:
+            raise KeyError(f"The demonstrations have no {key!r} entry (they have "
+                           f"{sorted(map(str, demonstrations.keys(True, True)))}); pass observation_key/action_key.")
+    log_q = density.log_prob(demonstrations.get(observation_key), demonstrations.get(action_key)).reshape(-1)
+    if log_q.numel() < 2:
+        raise ValueError(f"Robust statistics of log q need at least 2 expert pairs, got {log_q.numel()}.")
+    if not bool(torch.isfinite(log_q).all()):
+        raise ValueError("The density gives a non-finite log q on some expert pairs; refit it (lower lr) "
+                         "or check the demonstrations for NaN/inf.")
+    return log_q
+
+
+@dataclass(frozen=True)
+class DensityRewardShape:
+    """A fixed map ``log q -> reward`` and the absorbing state's reward, fitted on the expert's ``log q``.
+
+    Kim et al. ("Imitation with Neural Density Models", NeurIPS 2021) reward ``log q(s, a)``
+    and say nothing of its range. ``log q`` of a density fitted on one demonstration spans
+    hundreds to tens of thousands of nats off the expert's support, which swamps the critic and
+    makes a fall cost far more than any imitation error; see :class:`RewardShape` for the two
+    shapes and ``docs/source/design.rst`` for why ``ROBUST`` is the default.
+
+    Build it with :meth:`from_demonstrations`; call it on ``log q``.
+
+    Attributes:
+        kind: the :class:`RewardShape`.
+        center: the expert's median ``log q``.
+        spread: the robust spread of the expert's ``log q`` (IQR / 1.349, at least ``1e-3``).
+        floor: the lowest reward (the absorbing state's).
+        log_q_floor: for ``LOG``, the ``log q`` floor; for ``ROBUST``, the ``log q`` at the floor.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_ndi.transforms import DensityRewardShape
+        >>> shape = DensityRewardShape.from_log_probs(torch.linspace(-2.0, 2.0, 101))
+        >>> r = shape(torch.tensor([0.0, -10.0, -1e4]))
+        >>> bool(r[0] > r[1] > r[2] > shape.floor)
+        True
+    """
+
+    kind: RewardShape
+    center: float
+    spread: float
+    floor: float
+    log_q_floor: float
+
+    @classmethod
+    def from_log_probs(
+        cls,
+        expert_log_q: torch.Tensor,
+        *,
+        kind: RewardShape | str = RewardShape.ROBUST,
+        floor_quantile: float = 0.01,
+        floor_margin: float = 20.0,
+    ) -> DensityRewardShape:
+        """The shape for the given expert ``log q`` values.
+
+        Keyword Args:
+            kind: :class:`RewardShape` (or its value).
+            floor_quantile: ``LOG`` only: the quantile of the expert's ``log q`` the floor is
+                measured from. Default ``0.01``.
+            floor_margin: ``LOG`` only: nats below that quantile. Default ``20``.
+        """
+        try:
+            kind = RewardShape(kind)
+        except ValueError:
+            raise ValueError(f"kind must be one of {[k.value for k in RewardShape]}, got {kind!r}.") from None
+        if not 0.0 <= floor_quantile <= 0.5:
+            raise ValueError(f"floor_quantile must be in [0, 0.5], got {floor_quantile}.")
+        if not (floor_margin >= 0 and math.isfinite(floor_margin)):
+            raise ValueError(f"floor_margin must be a finite number >= 0, got {floor_margin}.")
+        log_q = torch.as_tensor(expert_log_q, dtype=torch.float64).reshape(-1)
+        if log_q.numel() < 2 or not bool(torch.isfinite(log_q).all()):
+            raise ValueError("expert_log_q must hold at least 2 finite values.")
+        q25, center, q75 = torch.quantile(log_q, torch.tensor([0.25, 0.5, 0.75], dtype=torch.float64)).tolist()
+        spread = max((q75 - q25) / 1.349, 1e-3)
+        if kind is RewardShape.LOG:
+            log_q_floor = _f32(float(torch.quantile(log_q, floor_quantile)) - float(floor_margin))
+            return cls(kind, center, spread, log_q_floor, log_q_floor)
+        floor = _f32(-math.log1p(ROBUST_FLOOR_SPREADS))  # softplus(1e6) is 1e6
+        return cls(kind, center, spread, floor, center - ROBUST_FLOOR_SPREADS * spread)
+
+    @classmethod
+    def from_demonstrations(
+        cls,
+        density: DensityModel,
+        demonstrations: TensorDictBase,
+        *,
+        kind: RewardShape | str = RewardShape.ROBUST,
+        floor_quantile: float = 0.01,
+        floor_margin: float = 20.0,
+        observation_key: NestedKey = "observation",
+        action_key: NestedKey = "action",
+    ) -> DensityRewardShape:
+        """:meth:`from_log_probs` of ``density``'s ``log q`` on the expert's own pairs."""
+        log_q = expert_log_prob_statistics(density, demonstrations, observation_key=observation_key,
+                                           action_key=action_key)
+        return cls.from_log_probs(log_q, kind=kind, floor_quantile=floor_quantile, floor_margin=floor_margin)
+
+    def __call__(self, log_q: torch.Tensor) -> torch.Tensor:
+        """The reward of each ``log q`` (same shape)."""
+        if self.kind is RewardShape.LOG:
+            return log_q.clamp_min(self.log_q_floor)
+        z = (log_q - self.center) / self.spread
+        return (-torch.log1p(torch.nn.functional.softplus(-z))).clamp_min(self.floor)
+
+    def state_dict(self) -> dict:
+        return {"kind": self.kind.value, "center": self.center, "spread": self.spread, "floor": self.floor,
+                "log_q_floor": self.log_q_floor}
+
+    @classmethod
+    def from_state_dict(cls, state: dict) -> DensityRewardShape:
+        return cls(RewardShape(state["kind"]), float(state["center"]), float(state["spread"]), float(state["floor"]),
+                   float(state["log_q_floor"]))
