@@ -26,6 +26,7 @@ from torchrl_ndi.training import (
     ReplayBufferState,
     SACUpdater,
     UpdateSchedule,
+    finish_run,
     is_due,
     make_collector,
     make_run_logger,
@@ -108,6 +109,9 @@ def main(cfg: DictConfig) -> float:
     bar.close()
     if collector:
         collector.shutdown()
+    # the final policy measured as every method's is (a sweep's "sac" oracle reads it)
+    finish_run(eval_env, actor, env_id=cfg.env.name, run_dir=run_dir, frames=frames, episodes=cfg.eval.episodes,
+               max_steps=cfg.env.max_episode_steps)
     return evaluator.best
 
 

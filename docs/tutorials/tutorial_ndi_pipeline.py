@@ -23,7 +23,7 @@ from torchrl_ndi.density import MADE
 from torchrl_ndi.envs import POINT_REACH_ID, make_env, make_point_reach_expert
 from torchrl_ndi.objectives import DensityNLLLoss
 from torchrl_ndi.training import SACUpdater, evaluate_policy, fit_density
-from torchrl_ndi.transforms import GaussianKernelCritic, density_reward_floor, ndi_reward
+from torchrl_ndi.transforms import DensityRewardShape, GaussianKernelCritic, ndi_reward
 
 torch.manual_seed(0)
 demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=1, seed=0)
@@ -53,14 +53,16 @@ ax.set_title("log q(s, a=(1, 1)) and the demonstration")
 # %%
 # Phase 2: SAC on the NDI reward
 # ------------------------------
-# The reward transform is a ``Compose`` of ``DensityReward`` (log q, clipped from below),
-# ``MIReward`` (lambda_f * r_f with the fixed Gaussian-kernel critic) and
-# ``AbsorbingStateReward`` (falling off the table is worth the floor forever). It runs when
-# the replay buffer is sampled, so the buffer holds the env's raw transitions.
+# The reward transform is a ``Compose`` of ``DensityReward`` (log q through the robust
+# ``DensityRewardShape``: about 0 to -1 on the expert's pairs, sloped everywhere, bounded
+# below at -13.8), ``MIReward`` (lambda_f * r_f with the fixed Gaussian-kernel critic, its
+# marginals the last transitions written) and ``AbsorbingStateReward`` (falling off the table
+# is worth the floor forever). It runs when the replay buffer is sampled, so the buffer holds
+# the env's raw transitions.
 critic = GaussianKernelCritic(2)
 critic.fit_standardization(demos["observation"])
-floor = density_reward_floor(density, demos, margin=20.0)
-reward = ndi_reward(density, critic, lambda_f=0.005, reward_floor=floor)
+shape = DensityRewardShape.from_demonstrations(density, demos)
+reward = ndi_reward(density, critic, lambda_f=0.005, reward_shape=shape)
 buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(10_000), batch_size=128, transform=reward)
 
 env = make_env(POINT_REACH_ID, seed=0)

@@ -160,8 +160,8 @@ def diagnose_reward(
         stats.append(RewardGroupStatistics(name, r.numel(), med, q05, q95, at_floor, r.unique().numel() / r.numel()))
     names = list(groups)
     auc = {(a, b): _auc(groups[a], groups[b]) for a, b in zip(names[:-1], names[1:])}
-    auc[("expert", "random policy")] = _auc(groups["expert"], groups["random policy"])
     checks = {f"{a} ranks above {b} (P > 0.5)": v > 0.5 for (a, b), v in auc.items()}
+    auc[("expert", "random policy")] = _auc(groups["expert"], groups["random policy"])
     checks["expert ranks above random policy (P > 0.9)"] = auc[("expert", "random policy")] > 0.9
     if floor is not None:
         checks["under 10 % of the random policy's pairs on the floor"] = stats[-1].at_floor < 0.1

@@ -17,6 +17,7 @@ __all__ = ["METHOD_SCRIPTS", "RunSpec", "SweepSpec", "default_examples_dir"]
 #: The example script behind each method name, in ``examples/``.
 METHOD_SCRIPTS: dict[str, str] = {
     "ndi": "ndi_sac.py",
+    "sac": "train_expert.py",  # the oracle: SAC on the env's own reward, with the same learner
     "bc": "bc.py",
     "gail": "gail_sac.py",
     "red": "red_sac.py",

@@ -143,6 +143,10 @@ class MIReward(RewardTermTransform):
         standardization: :class:`MIStandardization` (or its value). Default ``"auto"``.
         memory_size: how many recent transitions stand for the marginals (about one
             1000-step episode of the current policy). Default ``1000``.
+        marginal_samples: on a replay buffer, the marginal expectations of each batch are
+            means over a fresh uniform subset of this many transitions of the memory (an
+            unbiased estimate; with the whole memory of 1000 the term cost 6x a batch of 256's
+            own). Default ``256``.
 
     Examples:
         >>> import torch
@@ -168,6 +172,7 @@ class MIReward(RewardTermTransform):
         marginals: MIMarginals | str = MIMarginals.RECENT,
         standardization: MIStandardization | str = MIStandardization.AUTO,
         memory_size: int = 1000,
+        marginal_samples: int = 256,
     ) -> None:
         if not isinstance(critic, MICritic):
             raise TypeError(f"critic must be an MICritic, got {type(critic).__name__}.")
@@ -175,14 +180,15 @@ class MIReward(RewardTermTransform):
             raise ValueError(f"lambda_f must be >= 0, got {lambda_f}.")
         if not 0 <= gamma <= 1:
             raise ValueError(f"gamma must be in [0, 1], got {gamma}.")
-        if memory_size < 1:
-            raise ValueError(f"memory_size must be >= 1, got {memory_size}.")
+        if memory_size < 1 or marginal_samples < 1:
+            raise ValueError(f"memory_size and marginal_samples must be >= 1, got {memory_size} and {marginal_samples}.")
         super().__init__(in_keys=[observation_key, next_key(observation_key)], out_key=out_key, mode=mode)
         self.critic = critic
         self.lambda_f = float(lambda_f)
         self.gamma = float(gamma)
         self.observation_key = observation_key
         self.memory_size = int(memory_size)
+        self.marginal_samples = int(marginal_samples)
         try:
             self.marginals = MIMarginals(marginals)
             standardization = MIStandardization(standardization)
@@ -217,9 +223,14 @@ class MIReward(RewardTermTransform):
                                   standardization=self._standardization(flat_s, flat_n, marginals), **marginals)
         return (self.lambda_f * r_f).reshape(*batch_shape, 1)
 
-    def _memory_marginals(self) -> dict:
-        if self._memory_states.shape[0] == 0:
+    def _memory_marginals(self, sampled: bool = False) -> dict:
+        n = self._memory_states.shape[0]
+        if n == 0:
             return {}
+        if sampled and n > self.marginal_samples:
+            # a fresh uniform subset of the window each batch: the same expectation, a fixed cost
+            idx = torch.randperm(n, device=self._memory_states.device)[: self.marginal_samples]
+            return {"marginal_states": self._memory_states[idx], "marginal_next_states": self._memory_next[idx]}
         return {"marginal_states": self._memory_states, "marginal_next_states": self._memory_next}
 
     def _remember(self, flat_s: torch.Tensor, flat_n: torch.Tensor) -> None:
@@ -230,7 +241,7 @@ class MIReward(RewardTermTransform):
         """Replay-buffer path: marginals from the recent-transition memory (or the rest of the batch)."""
         states = self.read(tensordict, self.observation_key)
         next_states = self.read(next_tensordict, self.observation_key)
-        marginals = self._memory_marginals() if self.marginals is MIMarginals.RECENT else {}
+        marginals = self._memory_marginals(sampled=True) if self.marginals is MIMarginals.RECENT else {}
         return self._term(states, next_states, **marginals)
 
     def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:

@@ -1,0 +1,52 @@
+"""The reward diagnostic passes a reward that teaches and flags one with a flat floor."""
+from __future__ import annotations
+
+import pytest
+
+from torchrl_ndi.envs import POINT_REACH_ID, make_env
+from torchrl_ndi.experts import expert_demonstrations
+from torchrl_ndi.metrics import diagnose_reward
+
+
+@pytest.fixture(scope="module")
+def demos():
+    return expert_demonstrations(POINT_REACH_ID, num_trajectories=2, seed=0)
+
+
+def _distance_reward(demos):
+    pairs = demos["observation"]
+
+    def reward(obs, act):
+        import torch
+        return -torch.cdist(obs, pairs).min(-1).values  # minus the distance to the nearest expert state
+    return reward
+
+
+def test_sloped_reward_passes(demos, tmp_path):
+    d = diagnose_reward(_distance_reward(demos), demos, make_env(POINT_REACH_ID), floor=-100.0,
+                        random_episodes=4, max_steps=50)
+    assert d.passed, d.to_markdown()
+    assert [g.name for g in d.groups] == ["expert", "expert + 0.1 std", "expert + 0.5 std", "random policy"]
+    assert d.groups[0].median == 0.0 and d.groups[-1].median < d.groups[1].median
+    path = d.write(tmp_path / "reward_diagnostic.md")
+    assert "| random policy |" in path.read_text()
+
+
+def test_flat_floor_is_flagged(demos):
+    base = _distance_reward(demos)
+
+    def floored(obs, act):
+        return base(obs, act).clamp_min(-0.01)  # every state a little off the support sits on the floor
+
+    d = diagnose_reward(floored, demos, make_env(POINT_REACH_ID), floor=-0.01, random_episodes=4, max_steps=50)
+    assert not d.passed
+    assert not d.checks["under 10 % of the random policy's pairs on the floor"]
+    assert d.groups[-1].at_floor > 0.5
+
+
+def test_bad_arguments(demos):
+    with pytest.raises(ValueError, match="random_episodes"):
+        diagnose_reward(_distance_reward(demos), demos, make_env(POINT_REACH_ID), random_episodes=0)
+    with pytest.raises(ValueError, match="not finite"):
+        diagnose_reward(lambda o, a: o[:, 0] / 0.0 * 0.0, demos, make_env(POINT_REACH_ID), random_episodes=1,
+                        max_steps=5)
