@@ -31,6 +31,10 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from sac_throughput import report_header  # noqa: E402
+
+from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
 EVAL_INTERVAL, EVAL_EPISODES, RANDOM_FRAMES, CHECKPOINT_INTERVAL = 10_000, 5, 1000, 25_000
 CURVE = Path("logs") / "scalars" / "eval" / "return.csv"
 
@@ -128,9 +132,10 @@ def report(args: argparse.Namespace) -> None:
     out = Path(args.out_dir)
     results = Path(args.results)
     results.mkdir(parents=True, exist_ok=True)
-    lines = ["# Our SAC against Stable-Baselines3's SAC (issue 15)", "",
-             f"Made by `python benchmarks/learner_vs_sb3.py report {out} --results {results}`; each run's "
-             "command is in `commands.txt`. Protocol: the docstring of `benchmarks/learner_vs_sb3.py`.", ""]
+    _, _, lines = report_header("Our SAC against Stable-Baselines3's SAC (issue 15)", "learner_vs_sb3.py", threads=1)
+    lines += ["", "Each run's command is in `commands.txt`; the protocol is the docstring of "
+              "`benchmarks/learner_vs_sb3.py`. Runs of one table ran side by side on the same machine, 1 thread "
+              "each, beside other jobs; returns do not depend on the load, wall times do.", ""]
     commands = []
     for env_dir in sorted(p for p in out.iterdir() if p.is_dir()):
         impls = {}
@@ -172,8 +177,8 @@ def report(args: argparse.Namespace) -> None:
         lines.append("")
         _plot(impls, env_dir.name, results / f"{env_dir.name}.png")
         lines += [f"![{env_dir.name}]({env_dir.name}.png)", ""]
-    (results / "commands.txt").write_text("\n".join(commands) + "\n")
-    (results / "README.md").write_text("\n".join(lines) + "\n")
+    atomic_write_text("\n".join(commands) + "\n", results / "commands.txt")
+    atomic_write_text("\n".join(lines) + "\n", results / "README.md")
     print("\n".join(lines))
 
 
