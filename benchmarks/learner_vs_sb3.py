@@ -133,6 +133,11 @@ def report(args: argparse.Namespace) -> None:
     results = Path(args.results)
     results.mkdir(parents=True, exist_ok=True)
     _, _, lines = report_header("Our SAC against Stable-Baselines3's SAC (issue 15)", "learner_vs_sb3.py", threads=1)
+    lines += ["", "- `sb3`: Stable-Baselines3's SAC on the env's own reward",
+              "- `ours`: the library's default SAC (`examples/train_expert.py`) on the env's own reward: the oracle",
+              "- `ndi-made` / `ndi-ebm`: NDI (`examples/ndi_sac.py` defaults) from 1 demonstration, the same SAC "
+              "settings and seed, evaluated on the env's own reward (a run folder linked in by hand; its command is "
+              "in `commands.txt`)"]
     lines += ["", "Each run's command is in `commands.txt`; the protocol is the docstring of "
               "`benchmarks/learner_vs_sb3.py`. Runs of one table ran side by side on the same machine, 1 thread "
               "each, beside other jobs; returns do not depend on the load, wall times do.", ""]
@@ -151,7 +156,7 @@ def report(args: argparse.Namespace) -> None:
                 impls[impl_dir.name] = seeds
         if not impls:
             continue
-        names = sorted(impls)
+        names = sorted(impls, key=lambda n: (n != "sb3", n))
         steps = sorted({s for seeds in impls.values() for c in seeds.values() for s in c})
         lines += [f"## {env_dir.name}", "", "| env steps | " + " | ".join(
             f"{n} ({len(impls[n])} seeds): mean [min, max]" for n in names) + " |", "|---|" + "---|" * len(names)]
@@ -162,18 +167,24 @@ def report(args: argparse.Namespace) -> None:
                 cells.append(f"{statistics.fmean(vals):.0f} [{min(vals):.0f}, {max(vals):.0f}] (n={len(vals)})"
                              if vals else "")
             lines.append(f"| {step} | " + " | ".join(cells) + " |")
-        # per run: the mean of its curve over the evaluations every run reached (area under the curve)
-        common = sorted(set.intersection(*(set(c) for seeds in impls.values() for c in seeds.values())))
-        lines += ["", f"Mean of each run's curve over the {len(common)} evaluations all runs reached "
-                      f"(up to {common[-1] if common else 0} steps):", ""]
-        auc = {n: [statistics.fmean(c[s] for s in common) for c in impls[n].values()] for n in names}
-        for n in names:
-            lines.append(f"- {n}: " + ", ".join(f"{v:.0f}" for v in auc[n]))
-        if "sb3" in auc:
+        # per run: the mean of its curve over the evaluations it shares with SB3's runs (area under the curve)
+        if "sb3" in impls:
+            lines += ["", "Mean of each run's curve over the evaluations that it and every SB3 run reached, and a "
+                          "two-sided Welch t-test of those means against SB3's (2+ seeds each):", ""]
             for n in names:
-                if n != "sb3" and len(auc[n]) >= 2 and len(auc["sb3"]) >= 2:
+                if n == "sb3":
+                    continue
+                runs = list(impls[n].values()) + list(impls["sb3"].values())
+                common = sorted(set.intersection(*(set(c) for c in runs)))
+                if not common:
+                    continue
+                auc = {m: [statistics.fmean(c[x] for x in common) for c in impls[m].values()] for m in (n, "sb3")}
+                line = (f"- {n} vs sb3, {len(common)} evaluations up to {common[-1]} steps: "
+                        + ", ".join(f"{v:.0f}" for v in auc[n]) + " against " + ", ".join(f"{v:.0f}" for v in auc["sb3"]))
+                if len(auc[n]) >= 2 and len(auc["sb3"]) >= 2:
                     t = stats.ttest_ind(auc[n], auc["sb3"], equal_var=False)
-                    lines.append(f"- Welch t-test, {n} vs sb3: t = {t.statistic:.2f}, p = {t.pvalue:.3f}")
+                    line += f"; t = {t.statistic:.2f}, p = {t.pvalue:.3f}"
+                lines.append(line)
         lines.append("")
         _plot(impls, env_dir.name, results / f"{env_dir.name}.png")
         lines += [f"![{env_dir.name}]({env_dir.name}.png)", ""]

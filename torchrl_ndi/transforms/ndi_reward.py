@@ -79,8 +79,9 @@ def ndi_reward(
         gamma: discount, the same as SAC's.
         reward_shape: the map ``log q -> reward``
             (:meth:`DensityRewardShape.from_demonstrations
-            <torchrl_ndi.transforms.DensityRewardShape.from_demonstrations>`); its ``floor`` is
-            the absorbing state's reward. Give it or ``reward_floor``, not both.
+            <torchrl_ndi.transforms.DensityRewardShape.from_demonstrations>`); its ``absorbing``
+            is the absorbing state's reward (rewards are clipped at it only when it is the floor).
+            Give it or ``reward_floor``, not both.
         reward_floor: the raw ``log q`` clipped below at this value, which is also the
             absorbing-state reward (see :func:`density_reward_floor`); ``None`` for no clip.
         absorbing_states: add :class:`~torchrl_ndi.transforms.AbsorbingStateReward` (needs
@@ -116,12 +117,14 @@ def ndi_reward(
         MIReward(critic, lambda_f=lambda_f, gamma=gamma, marginals=mi_marginals),
     ]
     if absorbing_states:
-        floor = reward_shape.floor if reward_shape is not None else reward_floor
+        floor = reward_shape.absorbing if reward_shape is not None else reward_floor
+        clip = reward_shape is None or reward_shape.absorbing_is_floor
         if floor is None:
             raise ValueError(
                 "absorbing_states=True needs the absorbing state's reward: pass reward_shape="
                 "DensityRewardShape.from_demonstrations(density, demonstrations) or a reward_floor from "
                 "density_reward_floor(density, demonstrations, margin=...)."
             )
-        parts.append(AbsorbingStateReward(floor, gamma=gamma))
+        # an absorbing reward above the floor is not a clip: states worse than a fall stay sloped
+        parts.append(AbsorbingStateReward(floor, gamma=gamma, floor=clip))
     return Compose(*parts)

@@ -82,8 +82,13 @@ class DensityRewardShape:
         kind: the :class:`RewardShape`.
         center: the expert's median ``log q``.
         spread: the robust spread of the expert's ``log q`` (IQR / 1.349, at least ``1e-3``).
-        floor: the lowest reward (the absorbing state's).
+        floor: the lowest reward.
         log_q_floor: for ``LOG``, the ``log q`` floor; for ``ROBUST``, the ``log q`` at the floor.
+        absorbing: the absorbing state's reward (after a fall; see
+            :class:`~torchrl_ndi.transforms.AbsorbingStateReward`): the floor (``"floor"``), or
+            the median reward of expert pairs perturbed by ``absorbing_noise`` expert standard
+            deviations (``"perturbed"``: a fall is worth staying clearly off the expert's support
+            forever, not the worst reward there is).
 
     Examples:
         >>> import torch
@@ -99,6 +104,18 @@ class DensityRewardShape:
     spread: float
     floor: float
     log_q_floor: float
+    absorbing: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.absorbing is None:
+            object.__setattr__(self, "absorbing", self.floor)
+        if self.absorbing < self.floor:
+            raise ValueError(f"The absorbing reward ({self.absorbing}) cannot be below the floor ({self.floor}).")
+
+    @property
+    def absorbing_is_floor(self) -> bool:
+        """Whether the absorbing reward is the floor (then every reward may be clipped at it)."""
+        return self.absorbing <= self.floor
 
     @classmethod
     def from_log_probs(
@@ -145,13 +162,37 @@ class DensityRewardShape:
         kind: RewardShape | str = RewardShape.ROBUST,
         floor_quantile: float = 0.01,
         floor_margin: float = 20.0,
+        absorbing: str = "floor",
+        absorbing_noise: float = 1.0,
+        seed: int = 0,
         observation_key: NestedKey = "observation",
         action_key: NestedKey = "action",
     ) -> DensityRewardShape:
-        """:meth:`from_log_probs` of ``density``'s ``log q`` on the expert's own pairs."""
+        """:meth:`from_log_probs` of ``density``'s ``log q`` on the expert's own pairs.
+
+        Keyword Args:
+            absorbing: ``"floor"`` (default) or ``"perturbed"`` (see :attr:`absorbing`).
+            absorbing_noise: ``"perturbed"``: the noise, in expert standard deviations per
+                dimension. Default ``1.0``.
+            seed: seeds that noise.
+        """
         log_q = expert_log_prob_statistics(density, demonstrations, observation_key=observation_key,
                                            action_key=action_key)
-        return cls.from_log_probs(log_q, kind=kind, floor_quantile=floor_quantile, floor_margin=floor_margin)
+        shape = cls.from_log_probs(log_q, kind=kind, floor_quantile=floor_quantile, floor_margin=floor_margin)
+        if absorbing == "floor":
+            return shape
+        if absorbing != "perturbed":
+            raise ValueError(f"absorbing must be 'floor' or 'perturbed', got {absorbing!r}.")
+        if not absorbing_noise > 0:
+            raise ValueError(f"absorbing_noise must be > 0, got {absorbing_noise}.")
+        obs, act = demonstrations.get(observation_key), demonstrations.get(action_key)
+        g = torch.Generator(device=obs.device).manual_seed(int(seed))
+        noisy_o = obs + absorbing_noise * obs.std(0) * torch.randn(obs.shape, generator=g, device=obs.device)
+        noisy_a = act + absorbing_noise * act.std(0) * torch.randn(act.shape, generator=g, device=act.device)
+        with torch.no_grad():
+            r = shape(density.log_prob(noisy_o, noisy_a).reshape(-1))
+        value = max(_f32(float(r.median())), shape.floor)
+        return cls(shape.kind, shape.center, shape.spread, shape.floor, shape.log_q_floor, value)
 
     def __call__(self, log_q: torch.Tensor) -> torch.Tensor:
         """The reward of each ``log q`` (same shape)."""
@@ -162,9 +203,9 @@ class DensityRewardShape:
 
     def state_dict(self) -> dict:
         return {"kind": self.kind.value, "center": self.center, "spread": self.spread, "floor": self.floor,
-                "log_q_floor": self.log_q_floor}
+                "log_q_floor": self.log_q_floor, "absorbing": self.absorbing}
 
     @classmethod
     def from_state_dict(cls, state: dict) -> DensityRewardShape:
         return cls(RewardShape(state["kind"]), float(state["center"]), float(state["spread"]), float(state["floor"]),
-                   float(state["log_q_floor"]))
+                   float(state["log_q_floor"]), float(state.get("absorbing", state["floor"])))
