@@ -53,7 +53,8 @@ sac:
   optimizer_layout: joint  # joint: one Adam with three parameter groups; separate: three (runs checkpointed before 2026-12-13)
   lean_policy: true        # collect with TanhNormalSampler (the actor's own draws, less overhead per step)
 
-bc_pretrain:            # Table 8: pre-train the actor with BC before phase 2 (paper: 100 epochs for NDI)
+bc_pretrain:            # Table 8: pre-train the actor with BC before phase 2 (paper: 100 epochs for NDI); the
+                        # pre-trained actor then collects the sac.init_random_frames warm-up instead of uniform actions
   epochs: 0             # 0 = off
   lr: 1.0e-3
 
