@@ -99,7 +99,8 @@ def main(cfg: DictConfig) -> float:
     reward_shape = DensityRewardShape.from_demonstrations(density, demos, kind=cfg.reward.shape,
                                                           floor_quantile=cfg.reward.floor_quantile,
                                                           floor_margin=cfg.reward.floor_margin,
-                                                          absorbing=cfg.reward.absorbing_reward, seed=cfg.seed)
+                                                          scale=cfg.reward.scale, absorbing=cfg.reward.absorbing_reward,
+                                                          seed=cfg.seed)
     log.info("density reward: %s", reward_shape)
     reward_transform = ndi_reward(density, critic, lambda_f=cfg.reward.lambda_f, gamma=cfg.sac.gamma,
                                   reward_shape=reward_shape, absorbing_states=cfg.reward.absorbing_states,

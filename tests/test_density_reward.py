@@ -161,6 +161,11 @@ def test_reward_shape_is_monotone_bounded_and_its_floor_ignores_one_outlier():
     literal = DensityRewardShape.from_log_probs(log_q, kind="log", floor_quantile=0.01, floor_margin=20.0)
     assert -40.0 < literal.floor < -5.0  # 1 % quantile (~13) minus 20, not -524
     assert literal(torch.tensor([-1e4])).item() == literal.floor
+    scaled = DensityRewardShape.from_log_probs(log_q, scale="spread")  # about nats near the median
+    torch.testing.assert_close(scaled(x), robust.spread * robust(x))
+    assert scaled.floor == pytest.approx(robust.spread * robust.floor, rel=1e-6)
+    with pytest.raises(ValueError, match="scale must be"):
+        DensityRewardShape.from_log_probs(log_q, scale=-1.0)
     with pytest.raises(ValueError, match="kind must be one of"):
         DensityRewardShape.from_log_probs(log_q, kind="tanh")
     with pytest.raises(ValueError, match="not both"):

@@ -26,6 +26,7 @@ reward:
   critic_lr: 3.0e-4     # learned critic
   shape: robust         # robust: -log(1 + softplus(-z)), z = (log q - expert median) / expert spread, sloped
                         # everywhere, in (-13.8, 0]; log: the paper's literal log q, floored (docs: design)
+  scale: 1.0            # shape=robust: multiplies the reward; spread: the expert's log q spread (about nats near it)
   floor_quantile: 0.01  # shape=log: floor = this quantile of the expert's log q - floor_margin
   floor_margin: 20.0    # shape=log: nats below that quantile
   mi_marginals: recent  # recent: the last 1000 transitions written (the current policy); batch: the sampled batch

@@ -84,6 +84,10 @@ class DensityRewardShape:
         spread: the robust spread of the expert's ``log q`` (IQR / 1.349, at least ``1e-3``).
         floor: the lowest reward.
         log_q_floor: for ``LOG``, the ``log q`` floor; for ``ROBUST``, the ``log q`` at the floor.
+        scale: ``ROBUST`` only: the shape is multiplied by it (``floor`` and ``absorbing``
+            include it). ``"spread"`` in :meth:`from_log_probs` sets it to ``spread``, so that
+            near the expert's median one robust spread of ``log q`` is worth about what it is in
+            nats, as in the paper's reward.
         absorbing: the absorbing state's reward (after a fall; see
             :class:`~torchrl_ndi.transforms.AbsorbingStateReward`): the floor (``"floor"``), or
             the median reward of expert pairs perturbed by ``absorbing_noise`` expert standard
@@ -105,6 +109,7 @@ class DensityRewardShape:
     floor: float
     log_q_floor: float
     absorbing: float | None = None
+    scale: float = 1.0
 
     def __post_init__(self) -> None:
         if self.absorbing is None:
@@ -125,6 +130,7 @@ class DensityRewardShape:
         kind: RewardShape | str = RewardShape.ROBUST,
         floor_quantile: float = 0.01,
         floor_margin: float = 20.0,
+        scale: float | str = 1.0,
     ) -> DensityRewardShape:
         """The shape for the given expert ``log q`` values.
 
@@ -133,6 +139,8 @@ class DensityRewardShape:
             floor_quantile: ``LOG`` only: the quantile of the expert's ``log q`` the floor is
                 measured from. Default ``0.01``.
             floor_margin: ``LOG`` only: nats below that quantile. Default ``20``.
+            scale: ``ROBUST`` only: a positive factor, or ``"spread"`` (see :attr:`scale`).
+                Default ``1.0``.
         """
         try:
             kind = RewardShape(kind)
@@ -150,8 +158,11 @@ class DensityRewardShape:
         if kind is RewardShape.LOG:
             log_q_floor = _f32(float(torch.quantile(log_q, floor_quantile)) - float(floor_margin))
             return cls(kind, center, spread, log_q_floor, log_q_floor)
-        floor = _f32(-math.log1p(ROBUST_FLOOR_SPREADS))  # softplus(1e6) is 1e6
-        return cls(kind, center, spread, floor, center - ROBUST_FLOOR_SPREADS * spread)
+        factor = spread if scale == "spread" else scale
+        if isinstance(factor, str) or not (factor > 0 and math.isfinite(factor)):
+            raise ValueError(f"scale must be a positive number or 'spread', got {scale!r}.")
+        floor = _f32(-factor * math.log1p(ROBUST_FLOOR_SPREADS))  # softplus(1e6) is 1e6
+        return cls(kind, center, spread, floor, center - ROBUST_FLOOR_SPREADS * spread, None, float(factor))
 
     @classmethod
     def from_demonstrations(
@@ -162,6 +173,7 @@ class DensityRewardShape:
         kind: RewardShape | str = RewardShape.ROBUST,
         floor_quantile: float = 0.01,
         floor_margin: float = 20.0,
+        scale: float | str = 1.0,
         absorbing: str = "floor",
         absorbing_noise: float = 1.0,
         seed: int = 0,
@@ -178,7 +190,8 @@ class DensityRewardShape:
         """
         log_q = expert_log_prob_statistics(density, demonstrations, observation_key=observation_key,
                                            action_key=action_key)
-        shape = cls.from_log_probs(log_q, kind=kind, floor_quantile=floor_quantile, floor_margin=floor_margin)
+        shape = cls.from_log_probs(log_q, kind=kind, floor_quantile=floor_quantile, floor_margin=floor_margin,
+                                   scale=scale)
         if absorbing == "floor":
             return shape
         if absorbing != "perturbed":
@@ -192,20 +205,21 @@ class DensityRewardShape:
         with torch.no_grad():
             r = shape(density.log_prob(noisy_o, noisy_a).reshape(-1))
         value = max(_f32(float(r.median())), shape.floor)
-        return cls(shape.kind, shape.center, shape.spread, shape.floor, shape.log_q_floor, value)
+        return cls(shape.kind, shape.center, shape.spread, shape.floor, shape.log_q_floor, value, shape.scale)
 
     def __call__(self, log_q: torch.Tensor) -> torch.Tensor:
         """The reward of each ``log q`` (same shape)."""
         if self.kind is RewardShape.LOG:
             return log_q.clamp_min(self.log_q_floor)
         z = (log_q - self.center) / self.spread
-        return (-torch.log1p(torch.nn.functional.softplus(-z))).clamp_min(self.floor)
+        return (-self.scale * torch.log1p(torch.nn.functional.softplus(-z))).clamp_min(self.floor)
 
     def state_dict(self) -> dict:
         return {"kind": self.kind.value, "center": self.center, "spread": self.spread, "floor": self.floor,
-                "log_q_floor": self.log_q_floor, "absorbing": self.absorbing}
+                "log_q_floor": self.log_q_floor, "absorbing": self.absorbing, "scale": self.scale}
 
     @classmethod
     def from_state_dict(cls, state: dict) -> DensityRewardShape:
         return cls(RewardShape(state["kind"]), float(state["center"]), float(state["spread"]), float(state["floor"]),
-                   float(state["log_q_floor"]), float(state.get("absorbing", state["floor"])))
+                   float(state["log_q_floor"]), float(state.get("absorbing", state["floor"])),
+                   float(state.get("scale", 1.0)))
