@@ -137,7 +137,11 @@ def report(args: argparse.Namespace) -> None:
               "- `ours`: the library's default SAC (`examples/train_expert.py`) on the env's own reward: the oracle",
               "- `ndi-made` / `ndi-ebm`: NDI (`examples/ndi_sac.py` defaults) from 1 demonstration, the same SAC "
               "settings and seed, evaluated on the env's own reward (a run folder linked in by hand; its command is "
-              "in `commands.txt`)"]
+              "in `commands.txt`); `ndi-made-<variant>`: the same with one setting changed (`absorbing-perturbed`: "
+              "`reward.absorbing_reward=perturbed`; `bc-pretrain`: `bc_pretrain.epochs=100`; `scale-spread`: "
+              "`reward.scale=spread`), runs stopped where the session's time ran out",
+              "- on Hopper-v5 a return near 1000 with a small spread is the hopper standing still (its healthy bonus "
+              "alone gives 1000 per episode), so for NDI the mean over the curve is no measure of imitation"]
     lines += ["", "Each run's command is in `commands.txt`; the protocol is the docstring of "
               "`benchmarks/learner_vs_sb3.py`. Runs of one table ran side by side on the same machine, 1 thread "
               "each, beside other jobs; returns do not depend on the load, wall times do.", ""]
