@@ -21,7 +21,6 @@ in their run folder, which the report reads.
 from __future__ import annotations
 
 import argparse
-import csv
 import json
 import os
 import statistics
@@ -35,6 +34,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from sac_throughput import report_header  # noqa: E402
 
 from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
+from torchrl_ndi.sweeps.report import read_scalar_csv  # noqa: E402
 EVAL_INTERVAL, EVAL_EPISODES, RANDOM_FRAMES, CHECKPOINT_INTERVAL = 10_000, 5, 1000, 25_000
 CURVE = Path("logs") / "scalars" / "eval" / "return.csv"
 
@@ -50,8 +50,7 @@ def run_ours(args: argparse.Namespace, folder: Path) -> None:
            f"sac.init_random_frames={RANDOM_FRAMES}", "sac.frames_per_batch=50", "sac.batch_size=256",
            "sac.utd_ratio=1.0", f"eval.interval={EVAL_INTERVAL}", f"eval.episodes={EVAL_EPISODES}",
            f"checkpoint.interval={CHECKPOINT_INTERVAL}", f"hydra.run.dir={folder}", *args.override]
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "command.txt").write_text(" ".join(cmd) + "\n")
+    atomic_write_text(" ".join(cmd) + "\n", folder / "command.txt")
     subprocess.run(cmd, check=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
 
 
@@ -76,10 +75,8 @@ def run_sb3(args: argparse.Namespace, folder: Path) -> None:
     from stable_baselines3 import SAC
 
     torch.set_num_threads(1)
-    folder.mkdir(parents=True, exist_ok=True)
-    (folder / "command.txt").write_text(" ".join([sys.executable, *sys.argv]) + "\n")
+    atomic_write_text(" ".join([sys.executable, *sys.argv]) + "\n", folder / "command.txt")
     curve = folder / CURVE
-    curve.parent.mkdir(parents=True, exist_ok=True)
     state_path, model_path, buffer_path = folder / "state.json", folder / "model.zip", folder / "buffer.pkl"
     eval_env = gym.make(args.env)
     if state_path.exists():
@@ -87,8 +84,8 @@ def run_sb3(args: argparse.Namespace, folder: Path) -> None:
         model = SAC.load(model_path, env=gym.make(args.env), device="cpu")
         model.load_replay_buffer(buffer_path)
         # the curve keeps only the evaluations the checkpoint covers (a kill after it repeats them)
-        rows = [r for r in csv.reader(curve.read_text().splitlines()) if r and int(r[0]) <= state["frames"]]
-        curve.write_text("".join(f"{r[0]},{r[1]}\n" for r in rows))
+        kept = [(x, v) for x, v in zip(*read_scalar_csv(curve)) if x <= state["frames"]]
+        atomic_write_text("".join(f"{x},{v}\n" for x, v in kept), curve)
         eval_env.reset(seed=args.seed + 10_000 + state["frames"])
     else:
         state = {"frames": 0}
@@ -97,7 +94,7 @@ def run_sb3(args: argparse.Namespace, folder: Path) -> None:
                     gradient_steps=1, ent_coef="auto", policy_kwargs={"net_arch": [256, 256]}, seed=args.seed,
                     device="cpu")
         eval_env.reset(seed=args.seed + 10_000)
-        curve.write_text("")
+        atomic_write_text("", curve)
     start = time.perf_counter()
     while state["frames"] < args.frames:
         chunk = min(EVAL_INTERVAL, args.frames - state["frames"])
@@ -113,16 +110,12 @@ def run_sb3(args: argparse.Namespace, folder: Path) -> None:
             model.save_replay_buffer(folder / "buffer.tmp.pkl")
             os.replace(folder / "model.tmp.zip", model_path)
             os.replace(folder / "buffer.tmp.pkl", buffer_path)
-            tmp = folder / "state.tmp.json"
-            tmp.write_text(json.dumps(state))
-            os.replace(tmp, state_path)
+            atomic_write_text(json.dumps(state), state_path)  # last: it says the two above are complete
 
 
-def read_curve(folder: Path) -> dict[int, float]:
-    path = folder / CURVE
-    if not path.exists():
-        return {}
-    return {int(float(r[0])): float(r[1]) for r in csv.reader(path.read_text().splitlines()) if len(r) >= 2}
+def read_curve(folder: Path, name: Path = CURVE) -> dict[int, float]:
+    """``{step: value}`` of one logged scalar of a run folder."""
+    return dict(zip(*read_scalar_csv(folder / name)))
 
 
 def report(args: argparse.Namespace) -> None:
@@ -147,13 +140,14 @@ def report(args: argparse.Namespace) -> None:
               "each, beside other jobs; returns do not depend on the load, wall times do.", ""]
     commands = []
     for env_dir in sorted(p for p in out.iterdir() if p.is_dir()):
-        impls = {}
+        impls, folders = {}, {}
         for impl_dir in sorted(p for p in env_dir.iterdir() if p.is_dir()):
             seeds = {}
             for seed_dir in sorted(impl_dir.glob("seed*")):
                 curve = read_curve(seed_dir)
                 if curve:
                     seeds[seed_dir.name] = curve
+                    folders.setdefault(impl_dir.name, {})[seed_dir.name] = seed_dir
                     if (seed_dir / "command.txt").exists():
                         commands.append((seed_dir / "command.txt").read_text().strip())
             if seeds:
@@ -190,11 +184,35 @@ def report(args: argparse.Namespace) -> None:
                     line += f"; t = {t.statistic:.2f}, p = {t.pvalue:.3f}"
                 lines.append(line)
         lines.append("")
+        for scalar, what in ((Path("train/alpha.csv"), "SAC's learned temperature, the last value logged at or "
+                              "before each evaluation"),
+                             (Path("eval/imitation_return.csv"), "the imitation reward's return of the evaluation "
+                              "episodes (NDI runs)")):
+            lines += _scalar_table(folders, Path("logs") / "scalars" / scalar, what, steps)
         _plot(impls, env_dir.name, results / f"{env_dir.name}.png")
         lines += [f"![{env_dir.name}]({env_dir.name}.png)", ""]
     atomic_write_text("\n".join(commands) + "\n", results / "commands.txt")
     atomic_write_text("\n".join(lines) + "\n", results / "README.md")
     print("\n".join(lines))
+
+
+def _scalar_table(folders: dict[str, dict[str, Path]], name: Path, what: str, steps: list[int]) -> list[str]:
+    """A table of one logged scalar at the evaluation steps, for the runs that logged it (one column a run)."""
+    runs = {f"{impl} {seed}": read_curve(folder, name) for impl, seeds in folders.items()
+            for seed, folder in seeds.items()}
+    runs = {k: v for k, v in runs.items() if v}
+    if not runs:
+        return []
+    lines = [f"`{name.as_posix()}`: {what}.", "", "| env steps | " + " | ".join(runs) + " |",
+             "|---|" + "---|" * len(runs)]
+    for step in steps:
+        cells = []
+        for curve in runs.values():
+            before = [x for x in curve if x <= step]
+            cells.append(f"{curve[max(before)]:.3g}" if before and step <= max(curve) else "")
+        if any(cells):
+            lines.append(f"| {step} | " + " | ".join(cells) + " |")
+    return lines + [""]
 
 
 def _plot(impls: dict[str, dict[str, dict[int, float]]], title: str, path: Path) -> None:

@@ -103,11 +103,9 @@ def main(cfg: DictConfig) -> float:
     total = cfg.sac.total_frames
     collector = make_collector(train_env, actor, frames_done=frames, total_frames=total,
                                frames_per_batch=cfg.sac.frames_per_batch,
-                               # a BC-pretrained actor collects the warm-up itself (uniform actions would
-                               # fill the buffer far from the expert's support); updates still wait for it
-                               init_random_frames=0 if cfg.bc_pretrain.epochs > 0 else cfg.sac.init_random_frames,
-                               device=device,
-                               lean_policy=cfg.sac.lean_policy)
+                               init_random_frames=cfg.sac.init_random_frames, device=device,
+                               lean_policy=cfg.sac.lean_policy,
+                               random_warmup=cfg.bc_pretrain.epochs == 0)  # a BC-pretrained actor collects it
     collector = collector if not stopper.saturated else []
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
     bar = tqdm(total=total, initial=frames, desc="GAIL-SAC", disable=not cfg.progress)

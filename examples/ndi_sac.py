@@ -109,7 +109,7 @@ def main(cfg: DictConfig) -> float:
     # ---- Environments, and a check of the reward before the long run --------------------------
     train_env = make_env(cfg.env.name, device=device, seed=cfg.seed)
     eval_env = make_env(cfg.env.name, device=device, seed=cfg.seed + 10_000)
-    if cfg.reward.diagnose:
+    if cfg.reward.diagnose and not (run_dir / "reward_diagnostic.md").exists():  # once per run folder
         diagnostic = diagnose_reward(reward_transform[0].reward, demos, make_env(cfg.env.name, device=device),
                                      floor=reward_shape.floor, max_steps=cfg.env.max_episode_steps, seed=cfg.seed)
         diagnostic.write(run_dir / "reward_diagnostic.md")
@@ -154,11 +154,9 @@ def main(cfg: DictConfig) -> float:
     total = cfg.sac.total_frames
     collector = make_collector(train_env, actor, frames_done=frames, total_frames=total,
                                frames_per_batch=cfg.sac.frames_per_batch,
-                               # a BC-pretrained actor collects the warm-up itself (uniform actions would
-                               # fill the buffer far from the expert's support); updates still wait for it
-                               init_random_frames=0 if cfg.bc_pretrain.epochs > 0 else cfg.sac.init_random_frames,
-                               device=device,
-                               lean_policy=cfg.sac.lean_policy)
+                               init_random_frames=cfg.sac.init_random_frames, device=device,
+                               lean_policy=cfg.sac.lean_policy,
+                               random_warmup=cfg.bc_pretrain.epochs == 0)  # a BC-pretrained actor collects it
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
     bar = tqdm(total=total, initial=frames, desc="NDI-SAC", disable=not cfg.progress)
     start, start_frames = time.perf_counter(), frames

@@ -7,11 +7,13 @@ from torchrl_ndi.data.demonstrations import (
     select_trajectories,
     validate_transitions,
 )
+from torchrl_ndi.data.perturbation import perturb_pairs
 
 __all__ = [
     "TRAJECTORY_KEY",
     "collect_demonstrations",
     "load_demonstrations",
+    "perturb_pairs",
     "save_demonstrations",
     "select_trajectories",
     "validate_transitions",

@@ -28,8 +28,9 @@ class EnergyModel(DensityModel):
     needs. :func:`~torchrl_ndi.training.fit_density` fits that one scalar at its own learning
     rate (``gain_lr=1e-2``): at the paper's ``1e-4`` for everything, Adam moves a log-gain by
     at most about ``1e-4`` a step, so over 200 epochs of one demonstration the gain stayed
-    at 1.1-1.4 and the learned score on a 2-D Gaussian had 0.14-0.22 of the true magnitude
-    (``tests/test_ebm_scale.py`` checks it is within 20 %).
+    at 1.1-1.4 and the learned score on a 2-D Gaussian had 0.15 of the true magnitude, 0.96
+    with the gain's own rate (``benchmarks/results/ebm_scale.md``; ``tests/test_ebm_scale.py``
+    checks it is within 20 %).
 
     Args:
         observation_dim: size of the observation.

@@ -12,6 +12,7 @@ from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_ndi.atomic_io import atomic_write_text
+from torchrl_ndi.data.perturbation import perturb_pairs
 
 __all__ = ["RewardDiagnostic", "RewardGroupStatistics", "diagnose_reward"]
 
@@ -139,17 +140,13 @@ def diagnose_reward(
         return r.float().cpu()
 
     groups = {"expert": score(obs, act)}
-    o_std, a_std = obs.std(0), act.std(0)
     for s in perturbation_scales:
-        noisy_o = obs + s * o_std * torch.randn(obs.shape, generator=generator, device=obs.device)
-        noisy_a = act + s * a_std * torch.randn(act.shape, generator=generator, device=act.device)
-        groups[f"expert + {s:g} std"] = score(noisy_o, torch.maximum(torch.minimum(noisy_a, high), low))
+        groups[f"expert + {s:g} std"] = score(*perturb_pairs(obs, act, s, generator=generator,
+                                                              action_low=low, action_high=high))
     env.set_seed(int(seed))
-    torch_state = torch.random.get_rng_state()
-    torch.manual_seed(int(seed))
-    with set_exploration_type(ExplorationType.RANDOM):
+    with torch.random.fork_rng(devices=[]), set_exploration_type(ExplorationType.RANDOM):
+        torch.manual_seed(int(seed))
         rollouts = [env.rollout(max_steps, break_when_any_done=True).reshape(-1) for _ in range(random_episodes)]
-    torch.random.set_rng_state(torch_state)
     rand = torch.cat(rollouts)
     groups["random policy"] = score(rand.get(observation_key).to(obs.device), rand.get(action_key).to(act.device))
 

@@ -45,7 +45,8 @@ class RunRecord:
         return self.spec.env, self.spec.method, self.spec.setting_name
 
 
-def _read_curve(path: Path) -> tuple[list[int], list[float]]:
+def read_scalar_csv(path: Path) -> tuple[list[int], list[float]]:
+    """``(steps, values)`` of a TorchRL CSV logger's ``step,value`` file; empty when it is missing."""
     if not path.exists():
         return [], []
     steps, values = [], []
@@ -65,7 +66,7 @@ def collect_runs(sweep_dir: str | os.PathLike) -> list[RunRecord]:
     for spec_file in sorted(sweep_dir.rglob(SPEC_FILE)):
         run_dir = spec_file.parent
         spec = RunSpec(**json.loads(spec_file.read_text()))
-        steps, returns = _read_curve(run_dir / _CURVE)
+        steps, returns = read_scalar_csv(run_dir / _CURVE)
         if (run_dir / DONE_FILE).exists():
             done = json.loads((run_dir / DONE_FILE).read_text())
             records.append(RunRecord(spec, "done", done["eval_return"], done["frames"], done["seconds"],

@@ -84,10 +84,10 @@ def fit_density(
         density.fit_standardization(train.get(keys.observation), train.get(keys.action))
     if not (lr > 0 and gain_lr > 0):
         raise ValueError(f"lr and gain_lr must be > 0, got lr={lr}, gain_lr={gain_lr}.")
-    sharp = {id(p) for p in density.sharpness_parameters()}
-    groups = [{"params": [p for p in density.parameters() if id(p) not in sharp], "lr": lr}]
+    sharp = density.sharpness_parameters()
+    groups = [{"params": [p for p in density.parameters() if all(p is not q for q in sharp)], "lr": lr}]
     if sharp:
-        groups.append({"params": density.sharpness_parameters(), "lr": gain_lr})
+        groups.append({"params": sharp, "lr": gain_lr})
     return fit_loss_module(
         loss_module, train, val, parameters=groups, state_module=density, epochs=epochs,
         batch_size=batch_size, lr=lr, seed=seed, progress=progress, desc=f"fit {type(density).__name__}",

@@ -54,6 +54,7 @@ def make_collector(
     init_random_frames: int,
     device: torch.device | str | None,
     lean_policy: bool = True,
+    random_warmup: bool = True,
 ) -> Collector | list:
     """A TorchRL :class:`~torchrl.collectors.Collector` for the frames still to collect.
 
@@ -64,6 +65,11 @@ def make_collector(
     With ``lean_policy`` (default) a tanh-Gaussian actor collects through
     :class:`~torchrl_ndi.agents.TanhNormalSampler` (the same actions in less than half the
     time per step); any other policy is used as it is. ``lean_policy=False`` always uses ``policy``.
+
+    ``random_warmup=False`` collects the warm-up frames with ``policy`` instead of uniform
+    actions: for a pre-trained actor (BC pre-training, the paper's Table 8), whose own data stays
+    near the expert's support. The updates still wait ``init_random_frames`` (the caller's
+    :class:`~torchrl_ndi.training.UpdateSchedule`).
     """
     if frames_done >= total_frames:
         return []
@@ -74,6 +80,6 @@ def make_collector(
             pass  # not a make_sac_actor-style actor: collect with it as it is
     return Collector(
         env, policy, frames_per_batch=frames_per_batch, total_frames=total_frames - frames_done,
-        init_random_frames=max(0, init_random_frames - frames_done), device=device,
+        init_random_frames=max(0, init_random_frames - frames_done) if random_warmup else 0, device=device,
         auto_register_policy_transforms=False,
     )

@@ -5,7 +5,7 @@ from torchrl_ndi.transforms.density_reward import DensityReward
 from torchrl_ndi.transforms.discriminator_reward import DiscriminatorReward, DiscriminatorRewardForm
 from torchrl_ndi.transforms.mi_reward import MIMarginals, MIReward, MIStandardization, mi_reward_terms
 from torchrl_ndi.transforms.ndi_reward import density_reward_floor, ndi_reward
-from torchrl_ndi.transforms.reward_shape import DensityRewardShape, RewardShape, expert_log_prob_statistics
+from torchrl_ndi.transforms.reward_shape import DensityRewardShape, RewardShape, expert_log_probs
 from torchrl_ndi.transforms.support_reward import SupportReward, median_sigma
 from torchrl_ndi.transforms.reward_term import RewardMode, RewardTermTransform
 
@@ -14,7 +14,7 @@ __all__ = [
     "DensityReward",
     "DensityRewardShape",
     "RewardShape",
-    "expert_log_prob_statistics",
+    "expert_log_probs",
     "DiscriminatorReward",
     "DiscriminatorRewardForm",
     "SupportReward",

@@ -96,7 +96,8 @@ class MIStandardization(str, Enum):
       policy itself ranges, and ``r_f`` stays of order one wherever the policy is. With the
       expert's statistics instead, a narrow expert (std 0.003 in some coordinates) made
       ``lambda_f * r_f`` reach -28 on random states (median -1.04) against -0.006 on the
-      expert's: the term then dominates the density reward far from the support.
+      expert's (measured in issue 15): the term then dominates the density reward far from the
+      support.
     * ``CRITIC``: the critic's own standardisation (a learned critic is trained in it).
     * ``AUTO`` (default): ``MARGINALS`` for a critic without trainable parameters (the fixed
       :class:`~torchrl_ndi.transforms.GaussianKernelCritic`), ``CRITIC`` otherwise.
@@ -145,8 +146,8 @@ class MIReward(RewardTermTransform):
             1000-step episode of the current policy). Default ``1000``.
         marginal_samples: on a replay buffer, the marginal expectations of each batch are
             means over a fresh uniform subset of this many transitions of the memory (an
-            unbiased estimate; with the whole memory of 1000 the term cost 6x a batch of 256's
-            own). Default ``256``.
+            unbiased estimate). Default ``256``: 1.8x the cost of leave-one-out over a batch of
+            256, where the whole window of 1000 costs 4.0x (``benchmarks/results/mi_reward_cost.md``).
 
     Examples:
         >>> import torch
@@ -205,9 +206,8 @@ class MIReward(RewardTermTransform):
     def _standardization(self, states: torch.Tensor, next_states: torch.Tensor, marginals: dict):
         if self.standardization is MIStandardization.CRITIC:
             return None
+        # the marginal samples, or (leave-one-out) the batch itself: at least 2 rows either way
         pool = torch.cat([marginals.get("marginal_states", states), marginals.get("marginal_next_states", next_states)])
-        if pool.shape[0] < 2:
-            pool = torch.cat([pool, states, next_states])
         return pool.mean(0), pool.std(0).clamp_min(1e-6)
 
     def _term(self, states, next_states, **marginals) -> torch.Tensor:

@@ -11,7 +11,7 @@ from torchrl_ndi.transforms.absorbing import AbsorbingStateReward
 from torchrl_ndi.transforms.critics import MICritic
 from torchrl_ndi.transforms.density_reward import DensityReward
 from torchrl_ndi.transforms.mi_reward import MIMarginals, MIReward
-from torchrl_ndi.transforms.reward_shape import DensityRewardShape, RewardShape, expert_log_prob_statistics
+from torchrl_ndi.transforms.reward_shape import DensityRewardShape, RewardShape, expert_log_probs
 
 __all__ = ["ndi_reward", "density_reward_floor"]
 
@@ -31,8 +31,8 @@ def density_reward_floor(
     The floor of the paper's literal reward (:attr:`RewardShape.LOG
     <torchrl_ndi.transforms.RewardShape>`): the lower clip of ``log q`` and the absorbing
     state's reward. A low quantile rather than the minimum: the lowest expert pair is often an
-    outlier (the first step of an episode, measured at -504 against a median of 21 and a 1 %
-    quantile of -11), and a floor set by it made a fall cost about ``floor / (1 - gamma)``,
+    outlier (the first step of an episode, measured in issue 15 at -504 against a median of 21
+    and a 1 % quantile of -11), and a floor set by it made a fall cost about ``floor / (1 - gamma)``,
     -51,500. ``quantile=0`` gives the minimum.
 
     Keyword Args:
@@ -43,8 +43,7 @@ def density_reward_floor(
     """
     if margin < 0:
         raise ValueError(f"margin must be >= 0, got {margin}.")
-    log_q = expert_log_prob_statistics(density, demonstrations, observation_key=observation_key,
-                                       action_key=action_key)
+    log_q = expert_log_probs(density, demonstrations, observation_key=observation_key, action_key=action_key)
     return DensityRewardShape.from_log_probs(log_q, kind=RewardShape.LOG, floor_quantile=quantile,
                                              floor_margin=margin).floor
 

@@ -1,6 +1,7 @@
 """How NDI's density reward is made from ``log q(s, a)``: the paper's literal reward or a robust shape."""
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from enum import Enum
@@ -9,9 +10,10 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 
+from torchrl_ndi.data.perturbation import perturb_pairs
 from torchrl_ndi.density.base import DensityModel
 
-__all__ = ["RewardShape", "DensityRewardShape", "expert_log_prob_statistics"]
+__all__ = ["RewardShape", "DensityRewardShape", "expert_log_probs"]
 
 #: The robust shape's floor: ``log q`` this many robust spreads below the expert's median. At
 #: ``1e6`` spreads a Gaussian-like ``log q`` is about 1400 standard deviations off the expert's
@@ -45,7 +47,7 @@ def _f32(x: float) -> float:
 
 
 @torch.no_grad()
-def expert_log_prob_statistics(
+def expert_log_probs(
     density: DensityModel,
     demonstrations: TensorDictBase,
     *,
@@ -83,7 +85,6 @@ class DensityRewardShape:
         center: the expert's median ``log q``.
         spread: the robust spread of the expert's ``log q`` (IQR / 1.349, at least ``1e-3``).
         floor: the lowest reward.
-        log_q_floor: for ``LOG``, the ``log q`` floor; for ``ROBUST``, the ``log q`` at the floor.
         scale: ``ROBUST`` only: the shape is multiplied by it (``floor`` and ``absorbing``
             include it). ``"spread"`` in :meth:`from_log_probs` sets it to ``spread``, so that
             near the expert's median one robust spread of ``log q`` is worth about what it is in
@@ -107,7 +108,6 @@ class DensityRewardShape:
     center: float
     spread: float
     floor: float
-    log_q_floor: float
     absorbing: float | None = None
     scale: float = 1.0
 
@@ -116,6 +116,13 @@ class DensityRewardShape:
             object.__setattr__(self, "absorbing", self.floor)
         if self.absorbing < self.floor:
             raise ValueError(f"The absorbing reward ({self.absorbing}) cannot be below the floor ({self.floor}).")
+
+    @property
+    def log_q_floor(self) -> float:
+        """The ``log q`` at which the reward reaches its floor."""
+        if self.kind is RewardShape.LOG:
+            return self.floor
+        return self.center - ROBUST_FLOOR_SPREADS * self.spread
 
     @property
     def absorbing_is_floor(self) -> bool:
@@ -156,13 +163,12 @@ class DensityRewardShape:
         q25, center, q75 = torch.quantile(log_q, torch.tensor([0.25, 0.5, 0.75], dtype=torch.float64)).tolist()
         spread = max((q75 - q25) / 1.349, 1e-3)
         if kind is RewardShape.LOG:
-            log_q_floor = _f32(float(torch.quantile(log_q, floor_quantile)) - float(floor_margin))
-            return cls(kind, center, spread, log_q_floor, log_q_floor)
+            return cls(kind, center, spread, _f32(float(torch.quantile(log_q, floor_quantile)) - float(floor_margin)))
         factor = spread if scale == "spread" else scale
         if isinstance(factor, str) or not (factor > 0 and math.isfinite(factor)):
             raise ValueError(f"scale must be a positive number or 'spread', got {scale!r}.")
         floor = _f32(-factor * math.log1p(ROBUST_FLOOR_SPREADS))  # softplus(1e6) is 1e6
-        return cls(kind, center, spread, floor, center - ROBUST_FLOOR_SPREADS * spread, None, float(factor))
+        return cls(kind, center, spread, floor, None, float(factor))
 
     @classmethod
     def from_demonstrations(
@@ -188,24 +194,19 @@ class DensityRewardShape:
                 dimension. Default ``1.0``.
             seed: seeds that noise.
         """
-        log_q = expert_log_prob_statistics(density, demonstrations, observation_key=observation_key,
-                                           action_key=action_key)
+        log_q = expert_log_probs(density, demonstrations, observation_key=observation_key, action_key=action_key)
         shape = cls.from_log_probs(log_q, kind=kind, floor_quantile=floor_quantile, floor_margin=floor_margin,
                                    scale=scale)
         if absorbing == "floor":
             return shape
         if absorbing != "perturbed":
             raise ValueError(f"absorbing must be 'floor' or 'perturbed', got {absorbing!r}.")
-        if not absorbing_noise > 0:
-            raise ValueError(f"absorbing_noise must be > 0, got {absorbing_noise}.")
-        obs, act = demonstrations.get(observation_key), demonstrations.get(action_key)
+        obs = demonstrations.get(observation_key)
         g = torch.Generator(device=obs.device).manual_seed(int(seed))
-        noisy_o = obs + absorbing_noise * obs.std(0) * torch.randn(obs.shape, generator=g, device=obs.device)
-        noisy_a = act + absorbing_noise * act.std(0) * torch.randn(act.shape, generator=g, device=act.device)
+        noisy = perturb_pairs(obs, demonstrations.get(action_key), absorbing_noise, generator=g)
         with torch.no_grad():
-            r = shape(density.log_prob(noisy_o, noisy_a).reshape(-1))
-        value = max(_f32(float(r.median())), shape.floor)
-        return cls(shape.kind, shape.center, shape.spread, shape.floor, shape.log_q_floor, value, shape.scale)
+            r = shape(density.log_prob(*noisy).reshape(-1))
+        return dataclasses.replace(shape, absorbing=max(_f32(float(r.median())), shape.floor))
 
     def __call__(self, log_q: torch.Tensor) -> torch.Tensor:
         """The reward of each ``log q`` (same shape)."""
@@ -213,13 +214,3 @@ class DensityRewardShape:
             return log_q.clamp_min(self.log_q_floor)
         z = (log_q - self.center) / self.spread
         return (-self.scale * torch.log1p(torch.nn.functional.softplus(-z))).clamp_min(self.floor)
-
-    def state_dict(self) -> dict:
-        return {"kind": self.kind.value, "center": self.center, "spread": self.spread, "floor": self.floor,
-                "log_q_floor": self.log_q_floor, "absorbing": self.absorbing, "scale": self.scale}
-
-    @classmethod
-    def from_state_dict(cls, state: dict) -> DensityRewardShape:
-        return cls(RewardShape(state["kind"]), float(state["center"]), float(state["spread"]), float(state["floor"]),
-                   float(state["log_q_floor"]), float(state.get("absorbing", state["floor"])),
-                   float(state.get("scale", 1.0)))
