@@ -26,6 +26,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
+from torchrl_ndi.data import ExpertReplayMix
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.density import MADE, EnergyModel, load_density, save_density
 from torchrl_ndi.envs import make_env
@@ -141,6 +142,10 @@ def main(cfg: DictConfig) -> float:
         transform=reward_transform,
     )
 
+    # ---- Optional expert replay: a fixed share of every batch from the demonstrations, scored by the
+    # same NDI reward (an acceleration, reported as its own row; 0 = plain NDI)
+    sampler = ExpertReplayMix(replay_buffer, demos, fraction=cfg.expert_replay.fraction)
+
     # ---- Evaluation with the paper's model selection, and resuming ---------------------------
     evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps,
                                     path=run_dir / "best_policy.pt", select_by="imitation",
@@ -168,10 +173,10 @@ def main(cfg: DictConfig) -> float:
         bar.update(data.numel())
         metrics = {}
         for _ in range(schedule.updates(frames=frames, new_frames=data.numel())):
-            batch = replay_buffer.sample()  # the NDI reward is computed here, on the sampled batch
+            batch = sampler.sample()  # the NDI reward is computed here, on the sampled batch
             metrics.update({f"train/{k}": v for k, v in sac.step(batch).items()})
-            if cfg.reward.critic == "learned":
-                mi_td = mi_loss(batch)
+            if cfg.reward.critic == "learned":  # the critic of the policy's own transitions
+                mi_td = mi_loss(batch[~batch[sampler.is_expert_key]])
                 optimizers["mi_critic_opt"].zero_grad()
                 mi_td["loss_critic"].backward()
                 optimizers["mi_critic_opt"].step()

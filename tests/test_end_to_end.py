@@ -84,9 +84,10 @@ def test_baseline_examples_run_and_write_their_policy(tmp_path, script, extra):
 
 
 def test_reward_options_reach_the_run_and_the_diagnostic_is_written(tmp_path):
-    # the paper's literal reward one switch away, the perturbed absorbing reward, the reward check
+    # the paper's literal reward one switch away, the perturbed absorbing reward, expert replay, the reward check
     _run(tmp_path, "seed=6", "logger.exp_name=options", "density.epochs=5", "sac.total_frames=300",
-         "sac.init_random_frames=200", "eval.interval=300", "reward.shape=log", "reward.absorbing_reward=perturbed")
+         "sac.init_random_frames=200", "eval.interval=300", "reward.shape=log", "reward.absorbing_reward=perturbed",
+         "expert_replay.fraction=0.5")
     run_dir = _run_dir(tmp_path, 6, "options")
     report = (run_dir / "reward_diagnostic.md").read_text()
     assert "| expert |" in report and "| random policy |" in report

@@ -59,6 +59,10 @@ bc_pretrain:            # Table 8: pre-train the actor with BC before phase 2 (p
   epochs: 0             # 0 = off
   lr: 1.0e-3
 
+expert_replay:          # acceleration (issue 15): SAC batches with a fixed share of the expert's own transitions,
+                        # scored by the same NDI reward (torchrl_ndi.data.ExpertReplayMix); reported as its own row
+  fraction: 0.0         # 0 = plain NDI; 0.5 = symmetric sampling as in SQIL and RLPD
+
 eval:
   interval: 2000        # env frames between evaluations
   episodes: 5

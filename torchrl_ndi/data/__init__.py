@@ -1,4 +1,4 @@
-"""Demonstrations: validation, sub-sampling by seed, saving and recording."""
+"""Demonstrations: validation, sub-sampling by seed, saving, recording, and replay beside the agent's data."""
 from torchrl_ndi.data.collection import collect_demonstrations
 from torchrl_ndi.data.demonstrations import (
     TRAJECTORY_KEY,
@@ -7,10 +7,12 @@ from torchrl_ndi.data.demonstrations import (
     select_trajectories,
     validate_transitions,
 )
+from torchrl_ndi.data.expert_replay import ExpertReplayMix
 from torchrl_ndi.data.perturbation import perturb_pairs
 
 __all__ = [
     "TRAJECTORY_KEY",
+    "ExpertReplayMix",
     "collect_demonstrations",
     "load_demonstrations",
     "perturb_pairs",

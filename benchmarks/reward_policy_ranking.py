@@ -1,0 +1,220 @@
+"""Does an imitation reward rank whole policies as the task's own return does?
+
+A density reward can rank single state-action pairs well (``metrics.diagnose_reward``) and
+still teach the wrong thing: what SAC maximises is the discounted return of a whole episode,
+a fall included (the absorbing tail). This script rolls out a fixed population of policies on
+a task with a shipped expert (the expert, the expert with action noise of several sizes, the
+expert with random actions mixed in, a controller that stands still, random and zero actions),
+scores every episode under each reward shape, and reports
+
+- the discounted imitation value ``sum_t gamma^t r_t + [fell] gamma^T r_abs / (1 - gamma)``,
+  the quantity SAC's critic estimates from the start state, per policy;
+- the rank correlation (Spearman) of that value with the task's own return over episodes;
+- whether standing still is worth more than the expert's noisy variants that move forward
+  (the local optimum the Hopper runs of issue 15 ended in).
+
+Usage::
+
+    python benchmarks/reward_policy_ranking.py --env Hopper-v5 --out benchmarks/results/reward_policy_ranking
+    python benchmarks/reward_policy_ranking.py --model ebm --out benchmarks/results/reward_policy_ranking
+    python benchmarks/reward_policy_ranking.py --smoothing 0.5 --out benchmarks/results/reward_policy_ranking
+"""
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import logging
+import os
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+from scipy.stats import spearmanr
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from torchrl_ndi.atomic_io import atomic_write_text
+from torchrl_ndi.data import perturb_pairs
+from torchrl_ndi.density import MADE, EnergyModel
+from torchrl_ndi.experts import expert_demonstrations, load_expert_policy
+from torchrl_ndi.objectives import DensityNLLLoss, SlicedScoreMatchingLoss
+from torchrl_ndi.training import fit_density
+from torchrl_ndi.transforms import DensityRewardShape
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from sac_throughput import report_header  # noqa: E402
+
+log = logging.getLogger("reward_policy_ranking")
+
+
+def _policies(env: gym.Env, expert, rng: np.random.Generator) -> dict:
+    """name -> a function obs -> action; joint-space PD 'stand' is for the hopping tasks."""
+    low, high = env.action_space.low, env.action_space.high
+
+    @torch.no_grad()
+    def expert_action(obs):
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            td = expert(TensorDict({"observation": torch.as_tensor(obs, dtype=torch.float32)}, []))
+        return td["action"].numpy()
+
+    def noisy(sigma):
+        return lambda obs: np.clip(expert_action(obs) + sigma * rng.standard_normal(low.shape), low, high)
+
+    def mixed(p):
+        return lambda obs: (rng.uniform(low, high) if rng.random() < p else expert_action(obs))
+
+    def stand(obs, noise=0.0):
+        n = low.shape[0]
+        a = -5.0 * obs[2:2 + n] - 0.3 * obs[-n:]
+        return np.clip(a + noise * rng.standard_normal(n), low, high)
+
+    pols = {"expert": expert_action}
+    pols |= {f"expert+noise{s}": noisy(s) for s in (0.1, 0.3, 0.6, 1.0)}
+    pols |= {f"expert+random{p}": mixed(p) for p in (0.2, 0.5)}
+    if env.spec.id.split("-")[0] in ("Hopper", "Walker2d"):
+        pols |= {"stand": stand, "stand+noise0.3": lambda obs: stand(obs, 0.3)}
+    pols |= {"zero": lambda obs: np.zeros_like(low), "random": lambda obs: rng.uniform(low, high)}
+    return pols
+
+
+@torch.no_grad()
+def _expert_actions(expert, obs: torch.Tensor) -> torch.Tensor:
+    with set_exploration_type(ExplorationType.DETERMINISTIC):
+        return expert(TensorDict({"observation": obs}, [obs.shape[0]]))["action"]
+
+
+def rollouts(env_id: str, episodes: int, seed: int, max_steps: int = 1000) -> list[dict]:
+    env = gym.make(env_id)
+    expert = load_expert_policy(env_id)
+    rng = np.random.default_rng(seed)
+    out = []
+    for name, pol in _policies(env, expert, rng).items():
+        for ep in range(episodes):
+            obs, _ = env.reset(seed=seed + ep)
+            o, a, ret, fell = [], [], 0.0, False
+            for _ in range(max_steps):
+                act = np.asarray(pol(obs), dtype=np.float32)
+                o.append(obs.astype(np.float32))
+                a.append(act)
+                obs, r, term, trunc, _ = env.step(act)
+                ret += float(r)
+                if term or trunc:
+                    fell = bool(term)
+                    break
+            o = torch.as_tensor(np.stack(o))
+            out.append({"policy": name, "episode": ep, "return": ret, "length": len(o), "fell": fell,
+                        "obs": o, "action": torch.as_tensor(np.stack(a)), "expert_action": _expert_actions(expert, o)})
+        log.info("%s: return %.0f", name, np.mean([e["return"] for e in out if e["policy"] == name]))
+    return out
+
+
+def fit(env_id: str, model: str, seed: int, smoothing: float = 0.0, copies: int = 10):
+    """The density of one demonstration; ``smoothing > 0`` fits it to ``copies`` noisy copies of the
+    pairs (noise in expert stds, :func:`~torchrl_ndi.data.perturb_pairs`): a kernel-smoothed density."""
+    demos = expert_demonstrations(env_id, num_trajectories=1, seed=seed)
+    obs_dim, act_dim = demos["observation"].shape[-1], demos["action"].shape[-1]
+    train = demos.select("observation", "action")
+    if smoothing > 0:
+        g = torch.Generator().manual_seed(seed)
+        pairs = [perturb_pairs(demos["observation"], demos["action"], smoothing, generator=g,
+                               action_low=-torch.ones(act_dim), action_high=torch.ones(act_dim))
+                 for _ in range(copies)]
+        train = TensorDict(observation=torch.cat([o for o, _ in pairs]), action=torch.cat([a for _, a in pairs]),
+                           batch_size=[copies * demos.numel()])
+    torch.manual_seed(seed)
+    if model == "made":
+        density = MADE(obs_dim, act_dim, hidden_sizes=(256, 256), spectral_norm=True)
+        loss = DensityNLLLoss(density)
+    else:
+        density = EnergyModel(obs_dim, act_dim, hidden_sizes=(256, 256), spectral_norm=True)
+        loss = SlicedScoreMatchingLoss(density)
+    # the same number of gradient steps as on the plain pairs
+    fit_density(loss, train, epochs=200 // (copies if smoothing > 0 else 1), batch_size=256, lr=1e-4,
+                validation_fraction=0.1, seed=seed, progress=False)
+    return density.eval(), demos
+
+
+def shapes(density, demos) -> dict[str, DensityRewardShape]:
+    out = {}
+    for kind in ("robust", "log"):
+        for absorbing in ("floor", "perturbed"):
+            out[f"{kind}/{absorbing}"] = DensityRewardShape.from_demonstrations(
+                density, demos, kind=kind, absorbing=absorbing, seed=0)
+    return out
+
+
+def value(r: torch.Tensor, fell: bool, absorbing: float, gamma: float) -> float:
+    disc = gamma ** torch.arange(r.numel(), dtype=torch.float64)
+    v = float((disc * r.double()).sum())
+    if fell:
+        v += gamma ** r.numel() * absorbing / (1 - gamma)
+    return v
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--env", default="Hopper-v5")
+    p.add_argument("--model", default="made", choices=["made", "ebm"])
+    p.add_argument("--episodes", type=int, default=5)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--gamma", type=float, default=0.99)
+    p.add_argument("--smoothing", type=float, default=0.0,
+                   help="fit the density to noisy copies of the pairs (noise in expert stds); 0 = the pairs")
+    p.add_argument("--out", type=Path, required=True)
+    args = p.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(message)s")
+    torch.set_num_threads(1)
+    density, demos = fit(args.env, args.model, args.seed, args.smoothing)
+    eps = rollouts(args.env, args.episodes, 1000 + args.seed)
+    rows = {}
+    with torch.no_grad():
+        log_q = [density.log_prob(e["obs"], e["action"]).reshape(-1) for e in eps]
+        log_q_expert_action = [density.log_prob(e["obs"], e["expert_action"]).reshape(-1) for e in eps]
+    for sname, shape in shapes(density, demos).items():
+        vals = [value(shape(lq), e["fell"], shape.absorbing, args.gamma) for lq, e in zip(log_q, eps)]
+        step = [float(shape(lq).mean()) for lq in log_q]
+        rho = spearmanr([e["return"] for e in eps], vals).statistic
+        step_ea = [float(shape(lq).mean()) for lq in log_q_expert_action]
+        rows[sname] = {"spearman": float(rho), "values": vals, "step": step, "step_expert_action": step_ea,
+                       "shape": dataclasses.asdict(shape)}
+    policies = list(dict.fromkeys(e["policy"] for e in eps))
+    _, _, header = report_header("Imitation value of whole policies against the task's return",
+                                 "reward_policy_ranking.py", threads=1)
+    lines = header + ["",
+             f"{args.env}, density {args.model} on 1 demonstration (seed {args.seed}"
+             + (f", fitted to 10 copies with noise {args.smoothing} expert std" if args.smoothing else "")
+             + f"), {args.episodes} episodes per policy, gamma {args.gamma}. Value: discounted imitation return "
+             "from the start state, the fall's absorbing tail included. Per step: mean reward per transition. "
+             "Expert actions: the robust reward per step of the visited states with the expert's own action.", "",
+             "| policy | task return | length | fell | " + " | ".join(f"{s} value (per step)" for s in rows)
+             + " | robust, expert actions (per step) |",
+             "|---|---|---|---|" + "---|" * (len(rows) + 1)]
+    for name in policies:
+        idx = [i for i, e in enumerate(eps) if e["policy"] == name]
+        cells = [f"{np.median([rows[s]['values'][i] for i in idx]):.0f} ({np.median([rows[s]['step'][i] for i in idx]):.2f})"
+                 for s in rows]
+        ea = np.median([rows["robust/floor"]["step_expert_action"][i] for i in idx])
+        lines.append(f"| {name} | {np.median([eps[i]['return'] for i in idx]):.0f} | "
+                     f"{np.median([eps[i]['length'] for i in idx]):.0f} | {sum(eps[i]['fell'] for i in idx)}/{len(idx)} | "
+                     + " | ".join(cells) + f" | {ea:.2f} |")
+    lines += ["", "Medians over episodes. Spearman rank correlation of value with task return, all episodes:", ""]
+    lines += [f"- {s}: {r['spearman']:.3f}" for s, r in rows.items()]
+    lines += ["", "Policies ranked by median value (best first):", ""]
+    for sname, r in rows.items():
+        med = {n: np.median([r["values"][i] for i, e in enumerate(eps) if e["policy"] == n]) for n in policies}
+        lines.append(f"- {sname}: " + " > ".join(sorted(med, key=med.get, reverse=True)))
+    args.out.mkdir(parents=True, exist_ok=True)
+    name = f"{args.env}_{args.model}" + (f"_smoothing{args.smoothing}" if args.smoothing else "")
+    atomic_write_text("\n".join(lines) + "\n", args.out / f"{name}.md")
+    atomic_write_text(json.dumps({"episodes": [{k: v for k, v in e.items() if k not in ("obs", "action", "expert_action")}
+                                               for e in eps],
+                                  "shapes": {s: {k: v for k, v in r.items()} for s, r in rows.items()}}, indent=1),
+                      args.out / f"{name}.json")
+    log.info("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
