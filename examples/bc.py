@@ -21,14 +21,16 @@ from torchrl_ndi.agents import Standardizer, make_sac_actor
 from torchrl_ndi.atomic_io import atomic_torch_save
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
-from torchrl_ndi.training import evaluate_policy, fit_bc, make_run_logger
+from torchrl_ndi.training import check_config, evaluate_policy, fit_bc, make_run_logger, RunFolder
 
 log = logging.getLogger("bc")
 
 
 @hydra.main(config_path="config", config_name="bc", version_base="1.3")
 def main(cfg: DictConfig) -> float:
+    check_config(OmegaConf.to_container(cfg, resolve=True), exit_on_error=True)  # bad settings: one line
     run_dir = Path(HydraConfig.get().runtime.output_dir)
+    run_folder = RunFolder.claim(run_dir, OmegaConf.to_container(cfg, resolve=True))  # one writer, one config
     device = torch.device(cfg.device)
     torch.manual_seed(cfg.seed)
     if cfg.threads:

@@ -28,17 +28,19 @@ from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.objectives import GAILDiscriminatorLoss
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
+    check_config,
     Checkpointer,
-    ReplayBufferState,
-    SACUpdater,
-    SaturationStopper,
-    UpdateSchedule,
     finish_run,
     fit_bc,
     is_due,
     make_collector,
     make_run_logger,
+    ReplayBufferState,
     resume_frames,
+    RunFolder,
+    SACUpdater,
+    SaturationStopper,
+    UpdateSchedule,
 )
 from torchrl_ndi.transforms import AbsorbingStateReward, DiscriminatorReward
 
@@ -47,7 +49,10 @@ log = logging.getLogger("gail_sac")
 
 @hydra.main(config_path="config", config_name="gail_sac", version_base="1.3")
 def main(cfg: DictConfig) -> float:
+    check_config(OmegaConf.to_container(cfg, resolve=True), exit_on_error=True)  # bad settings: one line
     run_dir = Path(HydraConfig.get().runtime.output_dir)
+    run_folder = RunFolder.claim(run_dir, OmegaConf.to_container(cfg, resolve=True),  # one writer, one config
+                                 allow_config_change=cfg.checkpoint.allow_config_change)
     device = torch.device(cfg.device)
     torch.manual_seed(cfg.seed)
     if cfg.threads:
@@ -98,7 +103,8 @@ def main(cfg: DictConfig) -> float:
     stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "discriminator": discriminator,
                 "disc_opt": disc_opt, "evaluator": evaluator, "stopper": stopper, **sac.optimizers()}
     frames = resume_frames(checkpointer, stateful, resume=cfg.checkpoint.resume, env=train_env, seed=cfg.seed)
-    logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True))
+    logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True),
+                             resume_step=frames or None)  # no step logged twice
 
     total = cfg.sac.total_frames
     collector = make_collector(train_env, actor, frames_done=frames, total_frames=total,

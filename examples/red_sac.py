@@ -29,18 +29,20 @@ from torchrl_ndi.envs import make_env
 from torchrl_ndi.objectives import REDPredictorLoss
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
+    check_config,
     Checkpointer,
-    ReplayBufferState,
-    SACUpdater,
-    UpdateSchedule,
     finish_run,
     fit_bc,
     fit_loss_module,
     is_due,
     make_collector,
     make_run_logger,
+    ReplayBufferState,
     resume_frames,
+    RunFolder,
+    SACUpdater,
     split_data,
+    UpdateSchedule,
 )
 from torchrl_ndi.transforms import AbsorbingStateReward, SupportReward, median_sigma
 
@@ -49,7 +51,10 @@ log = logging.getLogger("red_sac")
 
 @hydra.main(config_path="config", config_name="red_sac", version_base="1.3")
 def main(cfg: DictConfig) -> float:
+    check_config(OmegaConf.to_container(cfg, resolve=True), exit_on_error=True)  # bad settings: one line
     run_dir = Path(HydraConfig.get().runtime.output_dir)
+    run_folder = RunFolder.claim(run_dir, OmegaConf.to_container(cfg, resolve=True),  # one writer, one config
+                                 allow_config_change=cfg.checkpoint.allow_config_change)
     device = torch.device(cfg.device)
     torch.manual_seed(cfg.seed)
     if cfg.threads:
@@ -118,7 +123,8 @@ def main(cfg: DictConfig) -> float:
     stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "predictor": predictor,
                 "evaluator": evaluator, **optimizers}
     frames = resume_frames(checkpointer, stateful, resume=cfg.checkpoint.resume, env=train_env, seed=cfg.seed)
-    logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True))
+    logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True),
+                             resume_step=frames or None)  # no step logged twice
 
     total = cfg.sac.total_frames
     collector = make_collector(train_env, actor, frames_done=frames, total_frames=total,

@@ -27,7 +27,7 @@ from tqdm.auto import tqdm
 from torchrl_ndi.agents import Standardizer, make_discrete_sac_actor, make_discrete_sac_loss, make_discrete_sac_qvalue
 from torchrl_ndi.atomic_io import atomic_torch_save, atomic_write_text
 from torchrl_ndi.envs import ROOM_WORLD_ID, RoomWorldEnv, make_env, rooms_visited
-from torchrl_ndi.training import SACUpdater, UpdateSchedule, make_collector, make_run_logger
+from torchrl_ndi.training import check_config, make_collector, make_run_logger, RunFolder, SACUpdater, UpdateSchedule
 from torchrl_ndi.transforms import GaussianKernelCritic, MIReward
 
 log = logging.getLogger("room_world")
@@ -36,7 +36,9 @@ EPISODE_STEPS = 100
 
 @hydra.main(config_path="config", config_name="room_world", version_base="1.3")
 def main(cfg: DictConfig) -> float:
+    check_config(OmegaConf.to_container(cfg, resolve=True), exit_on_error=True)  # bad settings: one line
     run_dir = Path(HydraConfig.get().runtime.output_dir)
+    run_folder = RunFolder.claim(run_dir, OmegaConf.to_container(cfg, resolve=True))  # one writer, one config
     device = torch.device(cfg.device)
     torch.manual_seed(cfg.seed)
     if cfg.threads:

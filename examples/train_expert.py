@@ -22,15 +22,17 @@ from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
+    check_config,
     Checkpointer,
-    ReplayBufferState,
-    SACUpdater,
-    UpdateSchedule,
     finish_run,
     is_due,
     make_collector,
     make_run_logger,
+    ReplayBufferState,
     resume_frames,
+    RunFolder,
+    SACUpdater,
+    UpdateSchedule,
 )
 
 log = logging.getLogger("train_expert")
@@ -38,7 +40,10 @@ log = logging.getLogger("train_expert")
 
 @hydra.main(config_path="config", config_name="train_expert", version_base="1.3")
 def main(cfg: DictConfig) -> float:
+    check_config(OmegaConf.to_container(cfg, resolve=True), exit_on_error=True)  # bad settings: one line
     run_dir = Path(HydraConfig.get().runtime.output_dir)
+    run_folder = RunFolder.claim(run_dir, OmegaConf.to_container(cfg, resolve=True),  # one writer, one config
+                                 allow_config_change=cfg.checkpoint.allow_config_change)
     device = torch.device(cfg.device)
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
@@ -75,7 +80,8 @@ def main(cfg: DictConfig) -> float:
         learning_starts = frames + cfg.sac.init_random_frames  # refill with the restored policy first
         evaluator.best = -float("inf")  # this run folder has no best_policy.pt yet: the next eval writes one
         log.info("started from the light checkpoint %s at %d frames", cfg.checkpoint.start_from, frames)
-    logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True))
+    logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True),
+                             resume_step=frames or None)  # no step logged twice
 
     total = cfg.sac.total_frames
     collector = make_collector(train_env, actor, frames_done=frames, total_frames=total,

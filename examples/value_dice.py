@@ -34,16 +34,18 @@ from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.objectives import ValueDICELoss
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
+    check_config,
     Checkpointer,
-    ReplayBufferState,
-    UpdateSchedule,
-    ValueDICEUpdater,
     finish_run,
     fit_bc,
     is_due,
     make_collector,
     make_run_logger,
+    ReplayBufferState,
     resume_frames,
+    RunFolder,
+    UpdateSchedule,
+    ValueDICEUpdater,
 )
 
 log = logging.getLogger("value_dice")
@@ -51,7 +53,10 @@ log = logging.getLogger("value_dice")
 
 @hydra.main(config_path="config", config_name="value_dice", version_base="1.3")
 def main(cfg: DictConfig) -> float:
+    check_config(OmegaConf.to_container(cfg, resolve=True), exit_on_error=True)  # bad settings: one line
     run_dir = Path(HydraConfig.get().runtime.output_dir)
+    run_folder = RunFolder.claim(run_dir, OmegaConf.to_container(cfg, resolve=True),  # one writer, one config
+                                 allow_config_change=cfg.checkpoint.allow_config_change)
     device = torch.device(cfg.device)
     torch.manual_seed(cfg.seed)
     if cfg.threads:
@@ -100,7 +105,8 @@ def main(cfg: DictConfig) -> float:
     stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), **updater.optimizers(),
                 "evaluator": evaluator}
     frames = resume_frames(checkpointer, stateful, resume=cfg.checkpoint.resume, env=train_env, seed=cfg.seed)
-    logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True))
+    logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True),
+                             resume_step=frames or None)  # no step logged twice
 
     total = cfg.sac.total_frames
     collector = make_collector(train_env, behaviour, frames_done=frames, total_frames=total,

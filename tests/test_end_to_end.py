@@ -50,6 +50,9 @@ def test_example_checkpoints_and_resumes(tmp_path):
     ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
     assert ckpt["counters"]["frames"] == 600
     assert ckpt["objects"]["replay_buffer"]["size"] == 600
+    # as if killed at 750 frames, after logging past the checkpoint: those rows must not stay twice
+    log_file = run_dir / "logs" / "scalars" / "eval" / "return.csv"
+    log_file.write_text(log_file.read_text() + "750,-1.0\n")
     proc = _run(tmp_path, *args, "sac.total_frames=900")
     assert "resumed from" in proc.stderr + proc.stdout
     ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
@@ -57,7 +60,7 @@ def test_example_checkpoints_and_resumes(tmp_path):
     assert ckpt["objects"]["replay_buffer"]["size"] == 900
     assert (run_dir / "best_policy.pt").exists() and (run_dir / "density.pt").exists()
     # the CSV log spans both runs: evaluations at 300, 600 and, after the resume, 900 frames
-    rows = (run_dir / "logs" / "scalars" / "eval" / "return.csv").read_text().split()
+    rows = log_file.read_text().split()
     assert [int(r.split(",")[0]) for r in rows] == [300, 600, 900]
 
 

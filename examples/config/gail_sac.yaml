@@ -52,6 +52,7 @@ logger:
 checkpoint:
   interval: 5000
   resume: true
+  allow_config_change: false  # resume a run folder under another config (differences are logged)
 
 seed: 0
 device: cpu

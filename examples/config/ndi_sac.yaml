@@ -75,6 +75,7 @@ logger:
 checkpoint:
   interval: 5000        # env frames between checkpoints
   resume: true
+  allow_config_change: false  # resume a run folder under another config (differences are logged)
 
 seed: 0
 device: cpu             # cpu | cuda

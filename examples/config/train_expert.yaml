@@ -36,6 +36,7 @@ logger:
 checkpoint:
   interval: 25000
   resume: true
+  allow_config_change: false  # resume a run folder under another config (differences are logged)
   start_from: null      # no checkpoint in the run folder: start from this light copy (see
                         # Checkpointer.copy_without; the replay buffer is refilled by the policy)
 

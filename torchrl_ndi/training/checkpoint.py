@@ -15,6 +15,13 @@ __all__ = ["Checkpointer", "ReplayBufferState"]
 logger = logging.getLogger(__name__)
 
 
+def _summary(err: BaseException) -> str:
+    """The gist of a torch error: its first two lines, up to the first sentence end, at most 200 chars."""
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    text = " ".join(lines[:2]) or type(err).__name__
+    return text.split(". ")[0][:200]
+
+
 class _Stateful(Protocol):
     def state_dict(self) -> dict: ...
 
@@ -92,10 +99,24 @@ class Checkpointer:
         logger.info("checkpoint written to %s (%s)", path, counters)
         return path
 
+    def _load(self) -> dict:
+        if not self.exists():
+            raise FileNotFoundError(f"No checkpoint at {self.path}.")
+        try:
+            payload = torch.load(self.path, map_location="cpu", weights_only=True)
+        except Exception as err:  # torch raises RuntimeError, UnpicklingError, EOFError... for bad files
+            raise ValueError(
+                f"The checkpoint {self.path} is unreadable ({type(err).__name__}: {_summary(err)}); it is truncated, "
+                "corrupt or not a checkpoint. Delete it to restart the run from scratch, or put back a good copy."
+            ) from None
+        if not isinstance(payload, dict) or not isinstance(payload.get("objects"), dict):
+            raise ValueError(f"{self.path} is not a checkpoint written by Checkpointer.save (no 'objects' entry).")
+        return payload
+
     def copy_without(self, path: str | os.PathLike, names: set[str] | frozenset[str]) -> Path:
         """Writes a copy of the checkpoint without the named objects (e.g. a light copy without
         the replay buffer, small enough to keep in a repository); returns its path."""
-        payload = torch.load(self.path, map_location="cpu", weights_only=True)
+        payload = self._load()
         payload["objects"] = {k: v for k, v in payload["objects"].items() if k not in set(names)}
         return atomic_torch_save(payload, path)
 
@@ -109,11 +130,11 @@ class Checkpointer:
 
         Raises:
             FileNotFoundError: there is no checkpoint.
+            ValueError: the file is unreadable (truncated, corrupt), or a saved state does not fit
+                its object (a setting that shapes it changed); the message names the file.
             KeyError: the checkpoint lacks one of ``objects`` (it belongs to another run).
         """
-        if not self.exists():
-            raise FileNotFoundError(f"No checkpoint at {self.path}.")
-        payload = torch.load(self.path, map_location="cpu", weights_only=True)
+        payload = self._load()
         skipped = (set(objects) - set(payload["objects"])) & set(optional)
         if skipped:
             logger.warning("checkpoint %s has no %s: left as they are", self.path, sorted(skipped))
@@ -128,7 +149,14 @@ class Checkpointer:
             # an optimiser keeps the learning rates it was built with (its load_state_dict would
             # bring back the saved ones): a run resumed with a new rate uses it
             lrs = [group["lr"] for group in obj.param_groups] if isinstance(obj, torch.optim.Optimizer) else None
-            obj.load_state_dict(payload["objects"][name])
+            try:
+                obj.load_state_dict(payload["objects"][name])
+            except (RuntimeError, ValueError, KeyError) as err:
+                raise ValueError(
+                    f"The checkpoint {self.path} does not fit this run's {name!r} ({_summary(err)}): a setting that shapes "
+                    "it (a network size, the density model, the optimizer layout) changed since it was written. "
+                    "Restore the old setting, or start a new run folder (another logger.exp_name or seed)."
+                ) from None
             if lrs is not None:
                 for group, lr in zip(obj.param_groups, lrs):
                     group["lr"] = lr

@@ -10,9 +10,10 @@ from torchrl.envs import EnvBase
 from torchrl.record.loggers import Logger, get_logger
 
 from torchrl_ndi.agents.tanh_normal_sampler import TanhNormalSampler
+from torchrl_ndi.atomic_io import atomic_write_text
 from torchrl_ndi.training.checkpoint import Checkpointer
 
-__all__ = ["resume_frames", "make_run_logger", "make_collector"]
+__all__ = ["resume_frames", "make_run_logger", "make_collector", "cut_csv_logs"]
 
 log = logging.getLogger(__name__)
 
@@ -31,15 +32,56 @@ def resume_frames(checkpointer: Checkpointer, stateful: dict, *, resume: bool, e
     return frames
 
 
-def make_run_logger(backend: str | None, run_dir: str | Path, hparams: dict) -> Logger | None:
+def cut_csv_logs(log_dir: str | Path, *, resume_step: int | None) -> int:
+    """Drops the rows of every CSV scalar log under ``log_dir`` logged after ``resume_step``.
+
+    A run killed after its last checkpoint has logged steps it will log again once resumed;
+    without the cut they appear twice (issue 16: an evaluation at 2500 frames with two values).
+    ``resume_step=None`` (a run starting from scratch) empties the logs. Each file is rewritten
+    atomically. Returns the number of rows dropped.
+    """
+    dropped = 0
+    for path in sorted(Path(log_dir).rglob("*.csv")):
+        lines = path.read_text().splitlines()
+        keep = []
+        for line in lines:
+            try:
+                step = float(line.split(",", 1)[0])
+            except ValueError:
+                keep.append(line)  # a header or a foreign line: not ours to judge
+                continue
+            if resume_step is not None and step <= resume_step:
+                keep.append(line)
+        if len(keep) != len(lines):
+            dropped += len(lines) - len(keep)
+            atomic_write_text("".join(f"{line}\n" for line in keep), path)
+    if dropped:
+        log.info("cut %d log rows after step %s in %s", dropped, resume_step, log_dir)
+    return dropped
+
+
+def make_run_logger(backend: str | None, run_dir: str | Path, hparams: dict, *,
+                    resume_step: int | None = None) -> Logger | None:
     """TorchRL's logger of the given backend (``csv``, ``tensorboard``, ``wandb``...) in ``run_dir/logs``.
 
-    An empty backend gives ``None`` (no logging).
+    The logs are first cut back to ``resume_step``, the step the run resumes from (``None``: a
+    run from scratch, whose old rows are all dropped), so no step is logged twice: CSV files are
+    rewritten (:func:`cut_csv_logs`), TensorBoard gets ``purge_step``. An empty backend gives
+    ``None`` (no logging).
     """
     if not backend:
         return None
+    logs = Path(run_dir) / "logs"
+    if backend == "csv" and logs.exists():
+        cut_csv_logs(logs, resume_step=resume_step)
     extra = {"project": "torchrl-ndi"} if backend == "wandb" else {}
     logger = get_logger(backend, logger_name=str(run_dir), experiment_name="logs", **extra)
+    if backend == "tensorboard":
+        from torch.utils.tensorboard import SummaryWriter
+
+        log_dir = logger.experiment.log_dir
+        logger.experiment.close()
+        logger.experiment = SummaryWriter(log_dir=log_dir, purge_step=(resume_step or 0) + 1)
     logger.log_hparams(hparams)
     return logger
 

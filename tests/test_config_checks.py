@@ -1,0 +1,62 @@
+"""Invalid settings are refused at start with one line that names the key (issue 16, case 5)."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+import yaml
+
+from torchrl_ndi.training import ConfigError, check_config
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "examples" / "config").glob("*.yaml")), ids=lambda p: p.stem)
+def test_every_shipped_config_passes(path):
+    cfg = yaml.safe_load(path.read_text())
+    cfg.pop("hydra", None)
+    check_config(cfg)
+
+
+@pytest.mark.parametrize("config, message", [
+    ({"sac": {"total_frames": -5}}, "sac.total_frames=-5: must be an integer > 0"),
+    ({"sac": {"actor_lr": -3e-4}}, "sac.actor_lr=-0.0003: must be a number > 0"),
+    ({"sac": {"hidden_sizes": []}}, "sac.hidden_sizes=[]: must be a non-empty list"),
+    ({"reward": {"lambda_f": "abc"}}, "reward.lambda_f='abc': must be a number >= 0 (got a str)"),
+    ({"eval": {"interval": 0}}, "eval.interval=0"),
+    ({"checkpoint": {"interval": 0}}, "checkpoint.interval=0"),
+    ({"sac": {"frames_per_batch": 0}}, "sac.frames_per_batch=0"),
+    ({"env": {"max_episode_steps": 0}}, "env.max_episode_steps=0"),
+    ({"demonstrations": {"num_trajectories": 2.7}}, "demonstrations.num_trajectories=2.7"),
+    ({"sac": {"gamma": 1.0}}, "sac.gamma=1.0: must be a number in (0, 1)"),
+    ({"expert_replay": {"fraction": 1.0}}, "expert_replay.fraction=1.0"),
+    ({"density": {"epochs": True}}, "density.epochs=True: must be an integer > 0 (got a bool)"),
+    ({"reward": {"scale": "wide"}}, "reward.scale='wide': must be a number > 0 or 'spread'"),
+    ({"sac": {"utd_ratio": float("nan")}}, "sac.utd_ratio=nan"),
+])
+def test_bad_settings_name_the_key(config, message):
+    with pytest.raises(ConfigError) as err:
+        check_config(config)
+    assert message in str(err.value)
+
+
+def test_zero_means_off_where_documented_and_none_is_unset():
+    check_config({"bc_pretrain": {"epochs": 0}, "sac": {"init_random_frames": 0}, "red": {"sigma": None},
+                  "expert_replay": {"fraction": 0.0}, "reward": {"scale": "spread"}})
+
+
+@pytest.mark.skipif(torch.cuda.is_available(), reason="needs a build without CUDA")
+def test_unavailable_device_is_refused():
+    with pytest.raises(ConfigError, match="device='cuda' but this torch build sees no CUDA device"):
+        check_config({"device": "cuda"})
+
+
+def test_example_exits_with_one_line(tmp_path):
+    proc = subprocess.run([sys.executable, str(ROOT / "examples" / "ndi_sac.py"), "sac.total_frames=-5",
+                           f"logger.log_dir={tmp_path}"], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == "error: sac.total_frames=-5: must be an integer > 0 (got -5)"
+    assert not list(tmp_path.rglob("run_config.json"))  # refused before the run folder was claimed
