@@ -4,10 +4,15 @@ from __future__ import annotations
 import csv
 import json
 import shutil
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
 import torch
+import yaml
 
 from torchrl_ndi.envs import POINT_REACH_ID
 from torchrl_ndi.experts import reference_returns
@@ -141,3 +146,39 @@ def test_ray_backend_runs_the_same_runs(tmp_path):
     assert [o.status for o in outcomes] == ["done", "done"]
     shutil.rmtree(tmp_path / spec.runs()[0].run_id)
     assert [o.status for o in run_sweep(spec, tmp_path, progress=False)] == ["done", "skipped"]
+
+
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGTERM])
+def test_a_killed_runner_leaves_no_run_behind(tmp_path, sig):
+    """Issue 16: ``kill`` or ``kill -9`` of the sweep runner used to leave its run going (ppid 1)."""
+    spec = tmp_path / "long.yaml"
+    spec.write_text(yaml.safe_dump({
+        "name": "long", "methods": ["ndi"], "envs": [POINT_REACH_ID], "seeds": [0],
+        "overrides": {"progress": False, "threads": 1, "sac.total_frames": 1_000_000, "density.epochs": 2,
+                      "density.hidden_sizes": [16, 16], "sac.hidden_sizes": [16, 16], "reward.diagnose": False}}))
+    out = tmp_path / "sweep"
+    runner = subprocess.Popen([sys.executable, "-m", "torchrl_ndi.sweeps", "run", str(spec), "--out", str(out)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    child = None
+    deadline = time.monotonic() + 120
+    while child is None and time.monotonic() < deadline:  # the run claims its folder once started
+        for lock in out.rglob(".lock"):
+            text = lock.read_text().split()
+            if len(text) == 2 and text[0] == "pid":
+                child = int(text[1])
+        time.sleep(0.5)
+    assert child is not None, "the run never started"
+    runner.send_signal(sig)
+    runner.wait(timeout=60)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and _alive(child):
+        time.sleep(0.2)
+    assert not _alive(child), f"run {child} outlived its runner (signal {sig})"
+
+
+def _alive(pid: int) -> bool:
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().split()[2] != "Z"  # a zombie has exited
+    except FileNotFoundError:
+        return False

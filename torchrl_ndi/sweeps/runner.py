@@ -1,11 +1,15 @@
 """Running a sweep: each run in its own folder, locally in parallel or as Ray tasks; finished runs skipped."""
 from __future__ import annotations
 
+import ctypes
+import ctypes.util
 import json
 import logging
 import os
+import signal
 import subprocess
 import sys
+import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -17,7 +21,7 @@ from tqdm.auto import tqdm
 from torchrl_ndi.atomic_io import atomic_write_text
 from torchrl_ndi.sweeps.spec import RunSpec, SweepSpec, default_examples_dir
 
-__all__ = ["RunOutcome", "run_sweep", "execute_run", "DONE_FILE", "FAILED_FILE", "SPEC_FILE", "SWEEP_FILE"]
+__all__ = ["RunOutcome", "run_sweep", "execute_run", "stop_runs", "DONE_FILE", "FAILED_FILE", "SPEC_FILE", "SWEEP_FILE"]
 
 log = logging.getLogger(__name__)
 
@@ -38,6 +42,50 @@ class RunOutcome:
     message: str = ""
 
 
+_LIVE: set[subprocess.Popen] = set()  # the runs this process has started and not yet reaped
+_LIVE_LOCK = threading.Lock()
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with_parent() -> None:  # in the child, between fork and exec (Linux only)
+    libc = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6", use_errno=True)
+    libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM)
+
+
+def _spawn(cmd: list[str], out) -> subprocess.Popen:
+    """Starts a run in its own process group; on Linux it is sent SIGTERM if the runner dies,
+    even by ``kill -9`` (``PR_SET_PDEATHSIG``), so no run outlives its sweep."""
+    linux = sys.platform.startswith("linux")
+    proc = subprocess.Popen(cmd, stdout=out, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            preexec_fn=_die_with_parent if linux else None)
+    with _LIVE_LOCK:
+        _LIVE.add(proc)
+    return proc
+
+
+def _stop(proc: subprocess.Popen, grace_s: float = 10.0) -> None:
+    """SIGTERM to the run's process group, SIGKILL after ``grace_s``."""
+    for sig, wait in ((signal.SIGTERM, grace_s), (signal.SIGKILL, None)):
+        try:
+            os.killpg(proc.pid, sig)
+        except (ProcessLookupError, PermissionError):
+            return
+        try:
+            proc.wait(timeout=wait)
+            return
+        except subprocess.TimeoutExpired:
+            continue
+
+
+def stop_runs() -> int:
+    """Stops every run this process started that is still going; returns how many."""
+    with _LIVE_LOCK:
+        live = list(_LIVE)
+    for proc in live:
+        _stop(proc)
+    return len(live)
+
+
 def execute_run(run: RunSpec, sweep_dir: str | os.PathLike, *, examples_dir: str | os.PathLike | None = None,
                 python: str | None = None, timeout_s: float | None = None) -> RunOutcome:
     """Runs one sweep entry as a subprocess in ``sweep_dir/<run_id>`` unless it is already done.
@@ -55,12 +103,17 @@ def execute_run(run: RunSpec, sweep_dir: str | os.PathLike, *, examples_dir: str
     cmd = run.command(python or sys.executable, run_dir, Path(examples_dir or default_examples_dir()))
     start = time.perf_counter()
     with open(run_dir / _LOG_FILE, "a") as out:
+        proc = _spawn(cmd, out)
         try:
-            proc = subprocess.run(cmd, stdout=out, stderr=subprocess.PIPE, text=True, timeout=timeout_s)
-            code, err = proc.returncode, proc.stderr
-        except subprocess.TimeoutExpired as exc:
-            code, err = -1, f"timed out after {timeout_s} s\n{exc.stderr or ''}"
-        out.write(err)
+            _, err = proc.communicate(timeout=timeout_s)
+            code = proc.returncode
+        except subprocess.TimeoutExpired:
+            _stop(proc)
+            code, err = -1, f"timed out after {timeout_s} s\n{proc.stderr.read() if proc.stderr else ''}"
+        finally:
+            with _LIVE_LOCK:
+                _LIVE.discard(proc)
+        out.write(err or "")
     seconds = time.perf_counter() - start
     final = run_dir / "final_policy.pt"
     if code != 0 or not final.exists():
@@ -76,6 +129,10 @@ def execute_run(run: RunSpec, sweep_dir: str | os.PathLike, *, examples_dir: str
     (run_dir / FAILED_FILE).unlink(missing_ok=True)
     atomic_write_text(json.dumps(done, indent=2), run_dir / DONE_FILE)
     return RunOutcome(run.run_id, "done", seconds)
+
+
+def _raise_exit(signum, frame) -> None:
+    raise SystemExit(128 + signum)
 
 
 def run_sweep(
@@ -135,9 +192,19 @@ def run_sweep(
         log.log(level, "%s: %s (%.0f s) %s", outcome.run_id, outcome.status, outcome.seconds, outcome.message)
 
     if backend == "local":
-        with ThreadPoolExecutor(max_workers=parallel) as pool:  # threads only wait on subprocesses
-            for outcome in pool.map(lambda r: execute_run(r, sweep_dir, **kwargs), runs):
-                record(outcome)
+        # SIGTERM (kill, a scheduler's stop) ends the sweep like Ctrl-C: its runs are stopped first
+        previous = signal.signal(signal.SIGTERM, _raise_exit) if threading.current_thread() is threading.main_thread() else None
+        try:
+            with ThreadPoolExecutor(max_workers=parallel) as pool:  # threads only wait on subprocesses
+                try:
+                    for outcome in pool.map(lambda r: execute_run(r, sweep_dir, **kwargs), runs):
+                        record(outcome)
+                finally:
+                    if stop_runs():  # an exception or a signal: leave no run behind
+                        log.warning("sweep %s interrupted: its running runs were stopped", spec.name)
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
     else:
         try:
             import ray
