@@ -82,7 +82,17 @@ class ExpertReplayMix:
         if fraction > 0 and self.expert_rows == self.batch_size:
             raise ValueError(f"fraction={fraction} leaves no agent rows in a batch of {self.batch_size}.")
         self.demonstrations = demonstrations.select(*_REQUIRED).clone()
+        self._cache_frozen_terms()
 
+    def _cache_frozen_terms(self) -> None:
+        """Stores the terms the buffer's transform caches at write time (a frozen density's reward)
+        on the expert rows once, as the buffer does for its own rows. Only transforms with a
+        ``cache_key`` are run: the others (the MI term's memory of recent agent transitions) must
+        never see the expert's."""
+        transform = getattr(self.replay_buffer, "transform", None)
+        for part in (transform if transform is not None else []):
+            if getattr(part, "cache_key", None) is not None:
+                self.demonstrations = part.inv(self.demonstrations)
     def sample(self) -> TensorDictBase:
         """``batch_size`` rows: the agent's first, then the expert's, with a boolean ``is_expert`` entry."""
         with warnings.catch_warnings():  # the agent's share differs from the buffer's batch size on purpose
@@ -96,7 +106,7 @@ class ExpertReplayMix:
         if self.demonstrations.device != device:
             self.demonstrations = self.demonstrations.to(device)
         idx = torch.randint(self.demonstrations.numel(), (self.expert_rows,), device=device)
-        expert = self.demonstrations[idx].clone()
+        expert = self.demonstrations[idx]
         transform = getattr(self.replay_buffer, "transform", None)
         if transform is not None and len(transform) > 0:
             expert = transform(expert)
