@@ -77,3 +77,41 @@ def test_bad_demonstrations_get_clear_errors(pool):
         validate_transitions(pool.reshape(25, 50))
     with pytest.raises(ValueError, match="no built-in demonstrations"):
         expert_demonstrations("Pendulum-v1", num_trajectories=1, seed=0)
+
+
+def test_a_flipped_byte_fails_the_checksum(tmp_path, pool):
+    data = pool[:100].clone()
+    data["observation"][0, 0] = 1234.5  # a sentinel whose bytes are found in the file
+    path = save_demonstrations(data, tmp_path / "demos.pt")
+    raw = bytearray(path.read_bytes())
+    at = raw.find(torch.tensor([1234.5]).numpy().tobytes())
+    assert at >= 0
+    raw[at + 3] ^= 0x01  # one bit of the exponent's byte
+    path.write_bytes(bytes(raw))
+    with pytest.raises(ValueError, match=r"demos\.pt fails its checksum.*Record the demonstrations again"):
+        load_demonstrations(path)
+
+
+def test_an_edited_done_flag_fails_the_checksum(tmp_path, pool):
+    path = save_demonstrations(pool[:100], tmp_path / "demos.pt")
+    payload = torch.load(path, weights_only=True)
+    payload["tensors"]["next.done"][5] = ~payload["tensors"]["next.done"][5]
+    torch.save(payload, path)
+    with pytest.raises(ValueError, match="fails its checksum"):
+        load_demonstrations(path)
+
+
+def test_files_without_a_checksum_load_with_a_warning(tmp_path, pool, caplog):
+    path = save_demonstrations(pool[:100], tmp_path / "demos.pt")
+    payload = torch.load(path, weights_only=True)
+    del payload["sha256"]
+    torch.save(payload, path)
+    data, _ = load_demonstrations(path)
+    assert data.shape == (100,) and "no checksum" in caplog.text
+
+
+def test_nan_reward_is_refused(pool):
+    data = pool[:100].clone()
+    data["next", "reward"][3] = float("nan")
+    with pytest.raises(ValueError, match=r"\('next', 'reward'\).*NaN"):
+        validate_transitions(data, require_next=True)

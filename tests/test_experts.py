@@ -64,6 +64,13 @@ def test_round_trip_policy_and_demonstrations(exported, tmp_path):
     a = load_expert_demonstrations(POINT_REACH_ID, num_trajectories=3, seed=4, root=root, cache_dir=tmp_path / "c")
     b = load_expert_demonstrations(POINT_REACH_ID, num_trajectories=3, seed=4, root=root, cache_dir=tmp_path / "c")
     assert torch.equal(a["observation"], b["observation"])
+    # a corrupted cache (one tensor edited) is noticed by its checksum and generated again
+    (cache,) = (tmp_path / "c").rglob("generated-*.pt")
+    payload = torch.load(cache, weights_only=True)
+    payload["tensors"]["observation"][0, 0] = -1.5e38
+    torch.save(payload, cache)
+    again = load_expert_demonstrations(POINT_REACH_ID, num_trajectories=6, seed=0, root=root, cache_dir=tmp_path / "c")
+    torch.testing.assert_close(again["observation"], all6["observation"])
 
 
 def test_checksum_mismatch_and_truncation_are_reported(exported):

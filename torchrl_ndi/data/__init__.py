@@ -5,6 +5,7 @@ from torchrl_ndi.data.demonstrations import (
     load_demonstrations,
     save_demonstrations,
     select_trajectories,
+    tensors_sha256,
     validate_transitions,
 )
 from torchrl_ndi.data.expert_replay import ExpertReplayMix
@@ -18,5 +19,6 @@ __all__ = [
     "perturb_pairs",
     "save_demonstrations",
     "select_trajectories",
+    "tensors_sha256",
     "validate_transitions",
 ]

@@ -13,6 +13,8 @@ Layout (TorchRL's transition convention, batch dimension = transitions)::
 """
 from __future__ import annotations
 
+import hashlib
+import logging
 import os
 from pathlib import Path
 
@@ -28,7 +30,10 @@ __all__ = [
     "save_demonstrations",
     "load_demonstrations",
     "TRAJECTORY_KEY",
+    "tensors_sha256",
 ]
+
+logger = logging.getLogger(__name__)
 
 TRAJECTORY_KEY = "trajectory"
 _FORMAT = "torchrl_ndi.demonstrations/1"
@@ -49,7 +54,7 @@ def validate_transitions(
     Checks: it is a TensorDict with one batch dimension and at least one transition;
     the observation and action keys exist, are floating point, have the expected sizes
     and hold no NaN or infinity; with ``require_next``, ``("next", observation_key)``
-    exists and matches.
+    exists and matches, and ``("next", "reward")``, where present, is finite too.
     """
     if not isinstance(data, TensorDictBase):
         raise TypeError(f"{name} must be a TensorDict of transitions, got {type(data).__name__}.")
@@ -64,6 +69,9 @@ def validate_transitions(
     if require_next:
         next_key = ("next", observation_key) if isinstance(observation_key, str) else ("next", *observation_key)
         keys.append((next_key, observation_dim))
+    reward_key = ("next", "reward")
+    if require_next and data.get(reward_key, None) is not None:
+        keys.append((reward_key, None))
     for key, dim in keys:
         value = data.get(key, None)
         if value is None:
@@ -118,21 +126,46 @@ def select_trajectories(data: TensorDictBase, num_trajectories: int, *, seed: in
     return data[torch.isin(ids, chosen)]
 
 
+def tensors_sha256(tensors: dict[str, torch.Tensor]) -> str:
+    """SHA-256 of named tensors: each name, dtype, shape and raw bytes, in sorted name order."""
+    digest = hashlib.sha256()
+    for name in sorted(tensors):
+        value = tensors[name].detach().cpu().contiguous()
+        digest.update(f"{name}|{value.dtype}|{tuple(value.shape)}|".encode())
+        digest.update(value.reshape(-1).view(torch.uint8).numpy().tobytes())
+    return digest.hexdigest()
+
+
 def save_demonstrations(data: TensorDictBase, path: str | os.PathLike, *, metadata: dict | None = None) -> Path:
-    """Atomically writes demonstrations (plain tensors, loadable with ``weights_only``)."""
+    """Atomically writes demonstrations (plain tensors, loadable with ``weights_only``).
+
+    The file records the SHA-256 of its tensors (:func:`tensors_sha256`), which
+    :func:`load_demonstrations` verifies: a flipped byte is refused rather than loaded.
+    """
     validate_transitions(data, require_next=True)
+    tensors = {".".join(k) if isinstance(k, tuple) else k: v.detach().cpu().contiguous()
+               for k, v in data.items(True, True)}
     payload = {
         "format": _FORMAT,
         "batch_size": list(data.batch_size),
-        "tensors": {".".join(k) if isinstance(k, tuple) else k: v.detach().cpu().contiguous()
-                    for k, v in data.items(True, True)},
+        "tensors": tensors,
+        "sha256": tensors_sha256(tensors),
         "metadata": dict(metadata or {}),
     }
     return atomic_torch_save(payload, path)
 
 
-def load_demonstrations(path: str | os.PathLike) -> tuple[TensorDict, dict]:
-    """Reads a file written by :func:`save_demonstrations`; returns ``(transitions, metadata)``."""
+def load_demonstrations(path: str | os.PathLike, *, warn_unverified: bool = True) -> tuple[TensorDict, dict]:
+    """Reads a file written by :func:`save_demonstrations`; returns ``(transitions, metadata)``.
+
+    Its recorded SHA-256 is verified. A file written before checksums were recorded loads with a
+    warning, unless ``warn_unverified=False`` (the caller verified the whole file, as the shipped
+    experts' manifests do).
+
+    Raises:
+        ValueError: the file is unreadable, not a demonstration file, fails its checksum, or holds
+            invalid transitions (NaN, wrong shapes).
+    """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"No demonstration file at {path}.")
@@ -142,6 +175,15 @@ def load_demonstrations(path: str | os.PathLike) -> tuple[TensorDict, dict]:
         raise ValueError(f"{path} is not a readable demonstration file (truncated or corrupted?): {err}") from err
     if not isinstance(payload, dict) or payload.get("format") != _FORMAT:
         raise ValueError(f"{path} is not a demonstration file written by save_demonstrations.")
+    recorded = payload.get("sha256")
+    if recorded is None and warn_unverified:
+        logger.warning("%s has no checksum (written before checksums were recorded): loaded unverified; "
+                       "save it again with save_demonstrations to add one", path)
+    elif recorded is not None and tensors_sha256(payload["tensors"]) != recorded:
+        raise ValueError(
+            f"{path} fails its checksum: its tensors changed after it was written (a corrupted copy or an "
+            "edit). Record the demonstrations again (save_demonstrations), or restore a good copy."
+        )
     tensors = {tuple(k.split(".")) if "." in k else k: v for k, v in payload["tensors"].items()}
     data = TensorDict(batch_size=payload["batch_size"])
     for k, v in tensors.items():

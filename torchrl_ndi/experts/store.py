@@ -210,7 +210,7 @@ def load_expert_demonstrations(
     ``$TORCHRL_NDI_CACHE``), and their mean return checked against the manifest's (within 4 standard errors plus 5 %).
     """
     manifest, directory = _manifest(env_id, root)
-    data, _ = load_demonstrations(manifest.verify_file(directory, DEMOS_FILE))
+    data, _ = load_demonstrations(manifest.verify_file(directory, DEMOS_FILE), warn_unverified=False)  # sha256 in manifest
     if manifest.shipped_trajectories < manifest.num_trajectories:
         data = torch.cat([data, _generated(manifest, root, cache_dir)], 0)
     validate_transitions(data, observation_dim=manifest.observation_dim, action_dim=manifest.action_dim,
@@ -232,8 +232,8 @@ def _generated(manifest: ExpertManifest, root, cache_dir) -> TensorDict:
             data, meta = load_demonstrations(path)
             if meta.get("recipe") == recipe:
                 return data
-        except ValueError:
-            logger.warning("ignoring unreadable demonstration cache %s", path)
+        except ValueError as err:  # unreadable, or fails its checksum: generated again below
+            logger.warning("ignoring the demonstration cache %s (%s); generating it again", path, err)
     env = make_env(manifest.env_id)
     policy = load_expert_policy(manifest.env_id, root=root)
     data = record_trajectories(env, policy, indices=indices, demo_seed=manifest.demo_seed,
