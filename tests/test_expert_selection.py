@@ -43,6 +43,19 @@ def test_evaluator_keeps_every_policy_and_the_best(tmp_path):
     assert all(torch.equal(same[k], v) for k, v in best["actor"].items())
 
 
+def test_a_resumed_evaluator_never_overwrites_a_better_saved_policy(tmp_path):
+    """Issue 16, case 7: killed after a new best was written but before the next checkpoint."""
+    env = make_env(POINT_REACH_ID, seed=1)
+    evaluator = BestPolicyEvaluator(env, _actor(env), episodes=2, max_steps=20, path=tmp_path / "best.pt")
+    evaluator.evaluate(100)
+    on_disk = torch.load(tmp_path / "best.pt", weights_only=True)["score"]
+    resumed = BestPolicyEvaluator(env, _actor(env), episodes=2, max_steps=20, path=tmp_path / "best.pt")
+    resumed.load_state_dict({"best": torch.tensor(on_disk - 50.0)})  # the older checkpoint's best
+    assert resumed.best == pytest.approx(on_disk)
+    resumed.load_state_dict({"best": torch.tensor(on_disk + 5.0)})  # a checkpoint that knows better
+    assert resumed.best == pytest.approx(on_disk + 5.0)
+
+
 @pytest.mark.skipif(not (FIXTURES / "torchrl_ndi--PointReach-v0").is_dir(), reason="fixture expert not built")
 def test_score_policies_is_paired_and_ranks_the_expert_first(tmp_path):
     env = make_env(POINT_REACH_ID)

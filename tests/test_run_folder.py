@@ -91,3 +91,33 @@ def test_csv_logs_are_cut_back_to_the_resume_step(tmp_path):
     assert cut_csv_logs(tmp_path, resume_step=200) == 0
     assert cut_csv_logs(tmp_path, resume_step=None) == 2  # from scratch: nothing old stays
     assert log.read_text() == ""
+
+
+KILLED_WRITER = """
+import sys, torch
+from torchrl_ndi import atomic_io
+real = torch.save
+def slow_save(obj, f):
+    f.write(b"x" * 1000)
+    f.flush()
+    print("writing", flush=True)
+    import time; time.sleep(60)
+torch.save = slow_save
+atomic_io.atomic_torch_save({"a": 1}, sys.argv[1])
+"""
+
+
+def test_a_write_killed_midway_leaves_the_old_file_and_its_temporary_is_cleaned(tmp_path):
+    from torchrl_ndi.atomic_io import atomic_torch_save
+
+    target = tmp_path / "checkpoint.pt"
+    atomic_torch_save({"a": 0}, target)
+    writer = subprocess.Popen([sys.executable, "-c", KILLED_WRITER, str(target)], stdout=subprocess.PIPE, text=True)
+    assert writer.stdout.readline().strip() == "writing"
+    writer.kill()
+    writer.wait(timeout=30)
+    assert len(list(tmp_path.glob(".checkpoint.pt.*.tmp"))) == 1  # left behind by kill -9
+    assert torch.load(target, weights_only=True) == {"a": 0}  # the old file is intact
+    atomic_torch_save({"a": 2}, target)
+    assert not list(tmp_path.glob(".checkpoint.pt.*.tmp"))
+    assert torch.load(target, weights_only=True) == {"a": 2}

@@ -1,7 +1,8 @@
 """Atomic file writes: write to a temporary file in the same folder, then rename.
 
 An interrupted save (a killed job, a full disk) leaves the previous file intact and no
-half-written file under the final name.
+half-written file under the final name. A writer killed mid-write (``kill -9``) cannot delete
+its temporary file; the next write to the same path does (the writer's pid is in its name).
 """
 from __future__ import annotations
 
@@ -12,13 +13,39 @@ from typing import Any
 
 import torch
 
-__all__ = ["atomic_torch_save", "atomic_write_text"]
+__all__ = ["atomic_torch_save", "atomic_write_text", "remove_stale_temporaries"]
+
+
+def _pid_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def remove_stale_temporaries(path: str | os.PathLike) -> int:
+    """Deletes the temporary files of ``path`` left by writers that died mid-write (``kill -9``,
+    an out-of-memory kill): those whose writer's pid, recorded in the name, no longer runs.
+    A full Hopper buffer's checkpoint is 125 MB, a Humanoid one 2.7 GB, so each left-over counts.
+    Returns the number removed."""
+    path = Path(path)
+    removed = 0
+    for tmp in path.parent.glob(f".{path.name}.*.tmp"):
+        parts = tmp.name[len(path.name) + 2:].split(".")
+        if parts and parts[0].isdigit() and int(parts[0]) != os.getpid() and not _pid_alive(int(parts[0])):
+            tmp.unlink(missing_ok=True)
+            removed += 1
+    return removed
 
 
 def _atomic_write(path: str | os.PathLike, write) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    remove_stale_temporaries(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent)
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)

@@ -123,4 +123,19 @@ class BestPolicyEvaluator:
         return {"best": torch.tensor(self.best)}
 
     def load_state_dict(self, state: dict) -> None:
+        """Restores the best score: the checkpoint's, or the saved best policy's if that is higher.
+
+        A run killed after writing a new best policy but before its next checkpoint leaves
+        ``path`` better than the checkpoint knows (issue 16: a -111.9 policy on disk, -146.2 in
+        the checkpoint); taking the file's score keeps a resumed run from overwriting it with a
+        worse one.
+        """
         self.best = float(state["best"])
+        if self.path.is_file():
+            try:
+                saved = torch.load(self.path, map_location="cpu", weights_only=True)
+                on_disk = float(saved["score"]) if saved.get("select_by") == self.select_by else None
+            except Exception:  # an unreadable best-policy file is simply replaced by the next best
+                on_disk = None
+            if on_disk is not None and on_disk > self.best:
+                self.best = on_disk
