@@ -98,3 +98,21 @@ def test_reward_options_reach_the_run_and_the_diagnostic_is_written(tmp_path):
     with pytest.raises(AssertionError, match="absorbing must be"):
         _run(tmp_path, "seed=7", "logger.exp_name=bad", "density.epochs=2", "sac.total_frames=100",
              "reward.absorbing_reward=zero")
+
+
+def test_tensorboard_logging_works_and_a_resume_logs_no_step_twice(tmp_path):
+    """Issue 17: ``logger.backend=tensorboard`` crashed at start on the nested config."""
+    pytest.importorskip("tensorboard")
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    args = ["seed=8", "logger.exp_name=tb", "logger.backend=tensorboard", "density.epochs=2",
+            "sac.init_random_frames=200", "eval.interval=300", "checkpoint.interval=300", "reward.diagnose=false"]
+    _run(tmp_path, *args, "sac.total_frames=300")
+    _run(tmp_path, *args, "sac.total_frames=600")
+    steps = []
+    for events in sorted((_run_dir(tmp_path, 8, "tb") / "logs").glob("events.out.tfevents.*")):
+        acc = EventAccumulator(str(events))
+        acc.Reload()
+        if "eval/return" in acc.Tags()["scalars"]:
+            steps += [e.step for e in acc.Scalars("eval/return")]
+    assert sorted(steps) == [300, 600]

@@ -12,6 +12,7 @@ from torchrl.record.loggers import Logger, get_logger
 from torchrl_ndi.agents.tanh_normal_sampler import TanhNormalSampler
 from torchrl_ndi.atomic_io import atomic_write_text
 from torchrl_ndi.training.checkpoint import Checkpointer
+from torchrl_ndi.training.run_folder import flatten_config
 
 __all__ = ["resume_frames", "make_run_logger", "make_collector", "cut_csv_logs"]
 
@@ -82,6 +83,9 @@ def make_run_logger(backend: str | None, run_dir: str | Path, hparams: dict, *,
         log_dir = logger.experiment.log_dir
         logger.experiment.close()
         logger.experiment = SummaryWriter(log_dir=log_dir, purge_step=(resume_step or 0) + 1)
+    if backend == "tensorboard":  # add_hparams takes flat scalars only (issue 17: nested configs crashed it)
+        hparams = {k: v if isinstance(v, (int, float, str, bool)) else str(v)
+                   for k, v in flatten_config(hparams).items()}
     logger.log_hparams(hparams)
     return logger
 
