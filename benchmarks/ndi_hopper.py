@@ -1,0 +1,161 @@
+"""NDI on a MuJoCo task from one demonstration: plain NDI and its accelerations, curves committed.
+
+Issue 15 asks NDI+MADE and NDI+EBM on Hopper-v5 (1 demonstration, 3 seeds) to reach 0.9
+normalised score; the accelerations that stay within NDI's objective (BC pretraining, Table 8;
+expert replay, ``expert_replay.fraction``) are reported as their own rows. Each run is
+``examples/ndi_sac.py`` with the overrides of its row; this script writes their commands, and
+``report`` copies the run folders' evaluation curves into the results folder (so they survive
+the machine), then writes the return and normalised-score table, the steps to 0.9 beside the
+paper's Table 9, and a plot::
+
+    python benchmarks/ndi_hopper.py command --variant expert-replay --seed 0 --out /root/runs/ndi_hopper
+    python benchmarks/ndi_hopper.py report /root/runs/ndi_hopper --results benchmarks/results/ndi_hopper
+
+A run folder is ``OUT/<variant>/<model>_seed<N>`` (the example's own layout under
+``logger.log_dir=OUT logger.exp_name=<variant>``). Runs that stopped early are reported as far
+as they got; the table says so.
+"""
+from __future__ import annotations
+
+import argparse
+import shlex
+import shutil
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
+from sac_throughput import report_header  # noqa: E402
+
+from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
+from torchrl_ndi.experts import reference_returns  # noqa: E402
+from torchrl_ndi.sweeps.report import read_scalar_csv  # noqa: E402
+
+#: The rows: plain NDI first, then each acceleration on its own.
+VARIANTS: dict[str, list[str]] = {
+    "plain": [],
+    "expert-replay": ["expert_replay.fraction=0.5"],
+    "bc-pretrain": ["bc_pretrain.epochs=100"],
+    "expert-replay+bc-pretrain": ["expert_replay.fraction=0.5", "bc_pretrain.epochs=100"],
+}
+#: Hopper's protocol: 1000-step episodes, evaluation and checkpoint every 10k steps, 1 thread.
+PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.interval=10000", "threads=1",
+            "progress=false"]
+#: The paper's Table 9 (25 demonstrations, steps to expert level) for NDI on Hopper, as its
+#: appendix states it: about 0.5M for NDI (the per-method figures are cut from our copy).
+PAPER_TABLE9 = "about 0.5M (25 demonstrations, to expert level)"
+CURVES = ("eval/return.csv", "eval/imitation_return.csv")
+
+
+def command(variant: str, seed: int, out: Path, env: str, model: str, frames: int) -> list[str]:
+    return (["python", "examples/ndi_sac.py", f"env.name={env}", f"density.model={model}",
+             f"sac.total_frames={frames}", f"seed={seed}", f"logger.log_dir={out}", f"logger.exp_name={variant}"]
+            + PROTOCOL + VARIANTS[variant])
+
+
+def _runs(out: Path, env: str):
+    """``{(variant, model): {seed: run_dir}}`` of every run folder found."""
+    found: dict[tuple[str, str], dict[int, Path]] = {}
+    for variant in VARIANTS:
+        for run in sorted((out / variant / env).glob("*_seed*")):
+            model, seed = run.name.rsplit("_seed", 1)
+            if (run / "logs" / "scalars" / CURVES[0]).exists():
+                found.setdefault((variant, model), {})[int(seed)] = run
+    return found
+
+
+def report(args: argparse.Namespace) -> None:
+    out, results = Path(args.out), Path(args.results)
+    ref = reference_returns(args.env)
+    runs = _runs(out, args.env)
+    if not runs:
+        raise SystemExit(f"no run folders under {out}/<variant>/{args.env}/")
+    curves: dict[tuple[str, str], dict[int, dict[int, float]]] = {}
+    for (variant, model), seeds in runs.items():
+        for seed, run in seeds.items():
+            dest = results / "curves" / f"{variant}_{model}_seed{seed}"
+            for name in CURVES:
+                src = run / "logs" / "scalars" / name
+                if src.exists():
+                    (dest / name).parent.mkdir(parents=True, exist_ok=True)
+                    shutil.copyfile(src, dest / name)
+            cmd = run / ".hydra" / "overrides.yaml"
+            if cmd.exists():
+                shutil.copyfile(cmd, dest / "overrides.yaml")
+            steps, values = read_scalar_csv(run / "logs" / "scalars" / CURVES[0])
+            curves.setdefault((variant, model), {})[seed] = dict(zip(steps, values))
+
+    def norm(r: float) -> float:
+        return (r - ref.random_mean) / (ref.expert_mean - ref.random_mean)
+
+    _, _, lines = report_header(f"NDI on {args.env} from one demonstration: plain and accelerated (issue 15)",
+                                "ndi_hopper.py", threads=1)
+    lines += ["", f"Normalised score = (R - {ref.random_mean:.0f}) / ({ref.expert_mean:.0f} - {ref.random_mean:.0f}), "
+              "the shipped expert's and the uniform policy's returns. Each run: `examples/ndi_sac.py` with the "
+              f"overrides of its row (`{' '.join(PROTOCOL)}`, plus those in `curves/<run>/overrides.yaml`). "
+              "Runs ran two at a time, 1 thread each; returns do not depend on the load. A return near 1000 "
+              "with a small spread is the hopper standing still (its healthy bonus alone).", "",
+              "| row | seeds | last step | last return per seed | best return per seed | steps to 0.9 per seed |",
+              "|---|---|---|---|---|---|"]
+    for (variant, model), seeds in sorted(curves.items()):
+        last = {s: max(c) for s, c in seeds.items()}
+        to90 = {s: next((k for k in sorted(c) if norm(c[k]) >= 0.9), None) for s, c in seeds.items()}
+        lines.append(f"| {variant}, {model} | {len(seeds)} | {', '.join(str(last[s]) for s in sorted(seeds))} | "
+                     + ", ".join(f"{seeds[s][last[s]]:.0f}" for s in sorted(seeds)) + " | "
+                     + ", ".join(f"{max(seeds[s].values()):.0f} ({norm(max(seeds[s].values())):.2f})" for s in sorted(seeds))
+                     + " | " + ", ".join("not yet" if to90[s] is None else str(to90[s]) for s in sorted(seeds)) + " |")
+    lines += ["", f"The paper's Table 9 for NDI on Hopper: {PAPER_TABLE9}.", "", "## Curves (return at each evaluation)", ""]
+    steps = sorted({k for seeds in curves.values() for c in seeds.values() for k in c})
+    names = [(v, m, s) for (v, m), seeds in sorted(curves.items()) for s in sorted(seeds)]
+    lines += ["| env steps | " + " | ".join(f"{v} {m} s{s}" for v, m, s in names) + " |",
+              "|---|" + "---|" * len(names)]
+    for k in steps:
+        cells = [curves[(v, m)][s].get(k) for v, m, s in names]
+        lines.append(f"| {k} | " + " | ".join("" if c is None else f"{c:.0f}" for c in cells) + " |")
+    results.mkdir(parents=True, exist_ok=True)
+    atomic_write_text("\n".join(lines) + "\n", results / "README.md")
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for (variant, model), seeds in sorted(curves.items()):
+        for s, c in sorted(seeds.items()):
+            ks = sorted(c)
+            ax.plot(ks, [c[k] for k in ks], label=f"{variant} {model} seed {s}")
+    ax.axhline(ref.expert_mean, color="k", ls="--", lw=0.8, label="expert")
+    ax.axhline(ref.random_mean + 0.9 * (ref.expert_mean - ref.random_mean), color="g", ls=":", lw=0.8, label="0.9")
+    ax.axhline(1000, color="grey", ls=":", lw=0.8, label="standing still")
+    ax.set_xlabel("env steps")
+    ax.set_ylabel(f"{args.env} return (deterministic, 5 episodes)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(results / f"{args.env}.png", dpi=100)
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    sub = p.add_subparsers(dest="what", required=True)
+    c = sub.add_parser("command", help="print a run's command")
+    c.add_argument("--variant", choices=list(VARIANTS), required=True)
+    c.add_argument("--seed", type=int, required=True)
+    c.add_argument("--model", default="made", choices=["made", "ebm"])
+    c.add_argument("--frames", type=int, default=300_000)
+    c.add_argument("--env", default="Hopper-v5")
+    c.add_argument("--out", type=Path, required=True)
+    r = sub.add_parser("report", help="copy the curves and write the table")
+    r.add_argument("out")
+    r.add_argument("--env", default="Hopper-v5")
+    r.add_argument("--results", default=str(ROOT / "benchmarks" / "results" / "ndi_hopper"))
+    args = p.parse_args(argv)
+    if args.what == "command":
+        print(shlex.join(command(args.variant, args.seed, args.out, args.env, args.model, args.frames)))
+    else:
+        report(args)
+
+
+if __name__ == "__main__":
+    main()
