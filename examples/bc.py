@@ -19,7 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from torchrl_ndi.agents import Standardizer, make_sac_actor
 from torchrl_ndi.atomic_io import atomic_torch_save
-from torchrl_ndi.envs import make_env
+from torchrl_ndi.envs import episode_limit, make_env
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.training import check_config, evaluate_policy, fit_bc, make_run_logger, RunFolder
 
@@ -29,6 +29,7 @@ log = logging.getLogger("bc")
 @hydra.main(config_path="config", config_name="bc", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     check_config(OmegaConf.to_container(cfg, resolve=True), exit_on_error=True)  # bad settings: one line
+    max_steps = episode_limit(cfg.env.name, cfg.env.max_episode_steps)  # null: the env's registered limit
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     run_folder = RunFolder.claim(run_dir, OmegaConf.to_container(cfg, resolve=True))  # one writer, one config
     device = torch.device(cfg.device)
@@ -53,7 +54,7 @@ def main(cfg: DictConfig) -> float:
              fit.validation_loss[fit.best_epoch] if fit.validation_loss else float("nan"))
 
     # ---- Deterministic evaluation on the true env reward -----------------------------------
-    result = evaluate_policy(env, actor, num_episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps)
+    result = evaluate_policy(env, actor, num_episodes=cfg.eval.episodes, max_steps=max_steps)
     log.info("eval return %.2f +- %.2f over %d episodes", result.mean_return, result.std_return, cfg.eval.episodes)
     logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True))
     if logger is not None:

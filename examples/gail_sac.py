@@ -23,7 +23,7 @@ from torchrl.envs import Compose
 from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import StateActionMLP, make_sac_actor, make_sac_loss, make_sac_qvalue
-from torchrl_ndi.envs import make_env
+from torchrl_ndi.envs import episode_limit, make_env
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.objectives import GAILDiscriminatorLoss
 from torchrl_ndi.training import (
@@ -50,6 +50,7 @@ log = logging.getLogger("gail_sac")
 @hydra.main(config_path="config", config_name="gail_sac", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     check_config(OmegaConf.to_container(cfg, resolve=True), exit_on_error=True)  # bad settings: one line
+    max_steps = episode_limit(cfg.env.name, cfg.env.max_episode_steps)  # null: the env's registered limit
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     run_folder = RunFolder.claim(run_dir, OmegaConf.to_container(cfg, resolve=True),  # one writer, one config
                                  allow_config_change=cfg.checkpoint.allow_config_change)
@@ -95,7 +96,7 @@ def main(cfg: DictConfig) -> float:
                seed=cfg.seed, progress=cfg.progress)
 
     # ---- Evaluation, stopping rule, resuming --------------------------------------------------
-    evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps,
+    evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=max_steps,
                                     path=run_dir / "best_policy.pt", select_by="return")
     stopper = SaturationStopper(window=cfg.discriminator.saturation_window,
                                 tolerance=cfg.discriminator.saturation_tolerance)
@@ -161,7 +162,7 @@ def main(cfg: DictConfig) -> float:
         collector.shutdown()
 
     final = finish_run(eval_env, actor, env_id=cfg.env.name, run_dir=run_dir, frames=frames,
-                       episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps)
+                       episodes=cfg.eval.episodes, max_steps=max_steps)
     return final["eval_return"]
 
 

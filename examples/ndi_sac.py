@@ -4,8 +4,8 @@ Kim, Jindal, Song, Song, Sui, Ermon, "Imitation with Neural Density Models", Neu
 
     python examples/ndi_sac.py                                   # PointReach, MADE, 1 demo
     python examples/ndi_sac.py density.model=ebm reward.lambda_f=0.01 seed=1
-    python examples/ndi_sac.py env.name=Hopper-v5 env.max_episode_steps=1000 \
-        demonstrations.path=hopper_demos.pt sac.total_frames=1000000
+    python examples/ndi_sac.py env.name=Hopper-v5 sac.total_frames=300000 eval.interval=10000 threads=1
+    python examples/ndi_sac.py env.name=Hopper-v5 expert_replay.fraction=0.5   # + expert replay
 
 Phase 1 fits a density q(s, a) to the expert's state-action pairs. Phase 2 runs SAC on
 the reward log q(s, a) + lambda_f * r_f (the MI term of the SAELBO), computed by
@@ -29,7 +29,7 @@ from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
 from torchrl_ndi.data import ExpertReplayMix
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.density import MADE, EnergyModel, load_density, save_density
-from torchrl_ndi.envs import make_env
+from torchrl_ndi.envs import episode_limit, make_env
 from torchrl_ndi.objectives import DensityNLLLoss, NWJCriticLoss, SlicedScoreMatchingLoss
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
@@ -56,6 +56,7 @@ log = logging.getLogger("ndi_sac")
 @hydra.main(config_path="config", config_name="ndi_sac", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     check_config(OmegaConf.to_container(cfg, resolve=True), exit_on_error=True)  # bad settings: one line
+    max_steps = episode_limit(cfg.env.name, cfg.env.max_episode_steps)  # null: the env's registered limit
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     run_folder = RunFolder.claim(run_dir, OmegaConf.to_container(cfg, resolve=True),  # one writer, one config
                                  allow_config_change=cfg.checkpoint.allow_config_change)
@@ -117,7 +118,7 @@ def main(cfg: DictConfig) -> float:
     eval_env = make_env(cfg.env.name, device=device, seed=cfg.seed + 10_000)
     if cfg.reward.diagnose and not (run_dir / "reward_diagnostic.md").exists():  # once per run folder
         diagnostic = diagnose_reward(reward_transform[0].reward, demos, make_env(cfg.env.name, device=device),
-                                     floor=reward_shape.floor, max_steps=cfg.env.max_episode_steps, seed=cfg.seed)
+                                     floor=reward_shape.floor, max_steps=max_steps, seed=cfg.seed)
         diagnostic.write(run_dir / "reward_diagnostic.md")
         log.info("reward diagnostic (%s), also in %s:\n%s", "passed" if diagnostic.passed else "FAILED",
                  run_dir / "reward_diagnostic.md", diagnostic.to_markdown())
@@ -152,7 +153,7 @@ def main(cfg: DictConfig) -> float:
     sampler = ExpertReplayMix(replay_buffer, demos, fraction=cfg.expert_replay.fraction)
 
     # ---- Evaluation with the paper's model selection, and resuming ---------------------------
-    evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps,
+    evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=max_steps,
                                     path=run_dir / "best_policy.pt", select_by="imitation",
                                     imitation_reward=reward_transform)
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
@@ -208,7 +209,7 @@ def main(cfg: DictConfig) -> float:
         collector.shutdown()
 
     final = finish_run(eval_env, actor, env_id=cfg.env.name, run_dir=run_dir, frames=frames,
-                       episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps)
+                       episodes=cfg.eval.episodes, max_steps=max_steps)
     return final["eval_return"]
 
 

@@ -25,7 +25,7 @@ from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import StateActionMLP, make_sac_actor, make_sac_loss, make_sac_qvalue
 from torchrl_ndi.experts import expert_demonstrations
-from torchrl_ndi.envs import make_env
+from torchrl_ndi.envs import episode_limit, make_env
 from torchrl_ndi.objectives import REDPredictorLoss
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
@@ -52,6 +52,7 @@ log = logging.getLogger("red_sac")
 @hydra.main(config_path="config", config_name="red_sac", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     check_config(OmegaConf.to_container(cfg, resolve=True), exit_on_error=True)  # bad settings: one line
+    max_steps = episode_limit(cfg.env.name, cfg.env.max_episode_steps)  # null: the env's registered limit
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     run_folder = RunFolder.claim(run_dir, OmegaConf.to_container(cfg, resolve=True),  # one writer, one config
                                  allow_config_change=cfg.checkpoint.allow_config_change)
@@ -116,7 +117,7 @@ def main(cfg: DictConfig) -> float:
     )
 
     # ---- Evaluation with the paper's model selection, and resuming ---------------------------
-    evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps,
+    evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=max_steps,
                                     path=run_dir / "best_policy.pt", select_by="imitation",
                                     imitation_reward=reward_transform)  # RED: the highest support reward
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
@@ -166,7 +167,7 @@ def main(cfg: DictConfig) -> float:
         collector.shutdown()
 
     final = finish_run(eval_env, actor, env_id=cfg.env.name, run_dir=run_dir, frames=frames,
-                       episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps)
+                       episodes=cfg.eval.episodes, max_steps=max_steps)
     return final["eval_return"]
 
 

@@ -19,7 +19,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
-from torchrl_ndi.envs import make_env
+from torchrl_ndi.envs import episode_limit, make_env
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
     check_config,
@@ -41,6 +41,7 @@ log = logging.getLogger("train_expert")
 @hydra.main(config_path="config", config_name="train_expert", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     check_config(OmegaConf.to_container(cfg, resolve=True), exit_on_error=True)  # bad settings: one line
+    max_steps = episode_limit(cfg.env.name, cfg.env.max_episode_steps)  # null: the env's registered limit
     run_dir = Path(HydraConfig.get().runtime.output_dir)
     run_folder = RunFolder.claim(run_dir, OmegaConf.to_container(cfg, resolve=True),  # one writer, one config
                                  allow_config_change=cfg.checkpoint.allow_config_change)
@@ -65,7 +66,7 @@ def main(cfg: DictConfig) -> float:
                                            batch_size=cfg.sac.batch_size)
 
     # ---- Evaluation (the best true return is kept), and resuming ------------------------------
-    evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=cfg.env.max_episode_steps,
+    evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=max_steps,
                                     path=run_dir / "best_policy.pt", select_by="return",
                                     keep_dir=run_dir / "policies" if cfg.eval.keep_policies else None)
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
@@ -117,7 +118,7 @@ def main(cfg: DictConfig) -> float:
         collector.shutdown()
     # the final policy measured as every method's is (a sweep's "sac" oracle reads it)
     finish_run(eval_env, actor, env_id=cfg.env.name, run_dir=run_dir, frames=frames, episodes=cfg.eval.episodes,
-               max_steps=cfg.env.max_episode_steps)
+               max_steps=max_steps)
     return evaluator.best
 
 

@@ -60,3 +60,14 @@ def test_example_exits_with_one_line(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.strip() == "error: sac.total_frames=-5: must be an integer > 0 (got -5)"
     assert not list(tmp_path.rglob("run_config.json"))  # refused before the run folder was claimed
+
+
+def test_episode_limit_defaults_to_the_registration():
+    from torchrl_ndi.envs import POINT_REACH_ID, episode_limit
+
+    assert episode_limit("Hopper-v5") == 1000 and episode_limit(POINT_REACH_ID) == 50
+    assert episode_limit("Hopper-v5", 200) == 200
+    with pytest.raises(ValueError, match="positive integer"):
+        episode_limit("Hopper-v5", 0)
+    with pytest.raises(ValueError, match="Unknown Gymnasium env"):
+        episode_limit("NoSuchEnv-v0")

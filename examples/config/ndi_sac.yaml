@@ -1,8 +1,8 @@
 # Neural Density Imitation with SAC (Kim et al., NeurIPS 2021). Override any entry on the
 # command line, e.g.  python examples/ndi_sac.py density.model=ebm reward.lambda_f=0 seed=3
 env:
-  name: torchrl_ndi/PointReach-v0   # Gymnasium id; Hopper-v5 once shipped experts exist
-  max_episode_steps: 50             # evaluation rollout limit (1000 on MuJoCo)
+  name: torchrl_ndi/PointReach-v0   # Gymnasium id: a task with a shipped expert (Hopper-v5, Walker2d-v5, ...)
+  max_episode_steps: null    # evaluation episode limit; null: the env's registered one (50 PointReach, 1000 MuJoCo)
 
 demonstrations:
   path: null            # a file from torchrl_ndi.data.save_demonstrations; null = built-in expert

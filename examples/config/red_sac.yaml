@@ -1,7 +1,7 @@
 # Random Expert Distillation with SAC (Wang et al. 2019; the paper's baseline, appendix B).
 env:
   name: torchrl_ndi/PointReach-v0
-  max_episode_steps: 50
+  max_episode_steps: null    # evaluation episode limit; null: the env's registered one (50 PointReach, 1000 MuJoCo)
 
 demonstrations:
   path: null

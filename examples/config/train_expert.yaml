@@ -2,7 +2,7 @@
 #   python examples/train_expert.py env.name=Hopper-v5 sac.total_frames=1000000
 env:
   name: Hopper-v5
-  max_episode_steps: 1000
+  max_episode_steps: null    # evaluation episode limit; null: the env's registered one (50 PointReach, 1000 MuJoCo)
 
 sac:                    # Haarnoja et al. (2018) defaults
   total_frames: 1000000

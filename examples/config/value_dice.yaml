@@ -4,7 +4,7 @@
 #   python examples/value_dice.py env.name=Hopper-v5 demonstrations.num_trajectories=1
 env:
   name: torchrl_ndi/PointReach-v0
-  max_episode_steps: 50
+  max_episode_steps: null    # evaluation episode limit; null: the env's registered one (50 PointReach, 1000 MuJoCo)
 
 demonstrations:
   path: null

@@ -20,8 +20,8 @@ if POINT_REACH_ID not in gym.registry:
 if ROOM_WORLD_ID not in gym.registry:
     gym.register(id=ROOM_WORLD_ID, entry_point=RoomWorldEnv, max_episode_steps=100)
 
-from torchrl_ndi.envs.factory import make_env  # noqa: E402
+from torchrl_ndi.envs.factory import episode_limit, make_env  # noqa: E402
 
-__all__ = ["make_env", "POINT_REACH_ID", "PointReachEnv", "PointReachExpert", "make_point_reach_expert",
+__all__ = ["make_env", "episode_limit", "POINT_REACH_ID", "PointReachEnv", "PointReachExpert", "make_point_reach_expert",
            "ROOM_WORLD_ID", "RoomWorldEnv", "room_world_layout", "room_world_expert_actions",
            "rooms_visited"]

@@ -1,6 +1,7 @@
 """Building the TorchRL environments of a run."""
 from __future__ import annotations
 
+import gymnasium as gym
 import torch
 from torchrl.envs import DoubleToFloat, EnvBase, GymEnv, TransformedEnv
 
@@ -25,3 +26,31 @@ def make_env(env_id: str, *, device: torch.device | str = "cpu", seed: int | Non
     if seed is not None:
         env.set_seed(int(seed))
     return env
+
+
+def episode_limit(env_id: str, max_episode_steps: int | None = None) -> int:
+    """The episode step limit to evaluate ``env_id`` with: ``max_episode_steps`` if given, else the
+    limit its Gymnasium registration declares (1000 on the MuJoCo tasks, 50 on PointReach).
+
+    A config that says nothing then evaluates whole episodes: before, forgetting
+    ``env.max_episode_steps=1000`` silently evaluated 50-step Hopper episodes (issue 17).
+
+    Raises:
+        ValueError: neither is known, or the given limit is not a positive integer.
+
+    Examples:
+        >>> from torchrl_ndi.envs import episode_limit
+        >>> episode_limit("Hopper-v5"), episode_limit("Hopper-v5", 200)
+        (1000, 200)
+    """
+    if max_episode_steps is not None:
+        if isinstance(max_episode_steps, bool) or not isinstance(max_episode_steps, int) or max_episode_steps < 1:
+            raise ValueError(f"max_episode_steps must be a positive integer or None, got {max_episode_steps!r}.")
+        return max_episode_steps
+    try:
+        limit = gym.spec(env_id).max_episode_steps
+    except Exception as err:  # gymnasium raises several error types for unknown ids
+        raise ValueError(f"Unknown Gymnasium env {env_id!r} ({err}); check the id.") from err
+    if limit is None:
+        raise ValueError(f"{env_id!r} registers no episode limit: set env.max_episode_steps.")
+    return int(limit)
