@@ -108,6 +108,10 @@ def test_local_runner_skips_done_runs_resumes_and_records_failures(tmp_path):
     assert [o.run_id for o in run_sweep(spec, tmp_path, only=["seed1"], progress=False)] == [spec.runs()[1].run_id]
     with pytest.raises(ValueError, match="No run"):
         run_sweep(spec, tmp_path, only=["Hopper"], progress=False)
+    assert [o.status for o in run_sweep(spec, tmp_path, methods=["bc"], envs=[POINT_REACH_ID],
+                                        progress=False)] == ["skipped", "skipped"]
+    with pytest.raises(ValueError, match=r"methods \['ndi'\] are not in sweep"):
+        run_sweep(spec, tmp_path, methods=["ndi"], progress=False)
     broken = SweepSpec(name="t", methods=["bc"], envs=[POINT_REACH_ID], seeds=[0],
                        overrides={**BC, "bc.epochs": "not-a-number"})
     (outcome,) = run_sweep(broken, tmp_path / "broken", progress=False)

@@ -36,6 +36,8 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--examples-dir", default=None, help="the examples/ folder of a source checkout")
     run.add_argument("--timeout", type=float, default=None, help="seconds before a run is stopped")
     run.add_argument("--only", nargs="+", default=None, help="run only run ids containing all these substrings")
+    run.add_argument("--methods", nargs="+", default=None, help="run only these methods (exact names)")
+    run.add_argument("--envs", nargs="+", default=None, help="run only these tasks (exact Gymnasium ids)")
     report = sub.add_parser("report", help="write the tables and curves of a sweep folder")
     report.add_argument("sweep_dir")
     report.add_argument("--out", default=None, help="where to write (default: the sweep folder)")
@@ -49,7 +51,8 @@ def main(argv: list[str] | None = None) -> int:
         spec = SweepSpec.from_yaml(args.spec)
         outcomes = run_sweep(spec, args.out, backend=args.backend, parallel=args.parallel,
                              examples_dir=args.examples_dir, ray_address=args.ray_address,
-                             cpus_per_run=args.cpus_per_run, timeout_s=args.timeout, only=args.only)
+                             cpus_per_run=args.cpus_per_run, timeout_s=args.timeout, only=args.only,
+                             methods=args.methods, envs=args.envs)
         path = write_report(args.out, threshold_fraction=spec.threshold_fraction, title=spec.name)
         failed = [o for o in outcomes if o.status == "failed"]
         logging.info("report written to %s; %d run(s) failed", path, len(failed))

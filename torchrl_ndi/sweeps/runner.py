@@ -146,6 +146,8 @@ def run_sweep(
     cpus_per_run: float = 1.0,
     timeout_s: float | None = None,
     only: list[str] | None = None,
+    methods: list[str] | None = None,
+    envs: list[str] | None = None,
     progress: bool = True,
 ) -> list[RunOutcome]:
     """Runs every entry of ``spec`` that is not done yet; returns one outcome per run.
@@ -168,7 +170,10 @@ def run_sweep(
         examples_dir: the ``examples/`` folder with the method scripts.
         timeout_s: a run that takes longer is stopped and marked failed.
         only: run only the entries whose ``run_id`` contains every one of these substrings
-            (e.g. ``["Hopper-v5"]`` while the other task's expert is not shipped yet).
+            (e.g. ``["seed0"]``).
+        methods: run only these methods (exact names, e.g. ``["ndi"]``; a substring of ``only``
+            would also match every run id containing the task's name).
+        envs: run only these tasks (exact Gymnasium ids, e.g. ``["Hopper-v5"]``).
         progress: a progress bar over runs.
     """
     if backend not in ("local", "ray"):
@@ -178,9 +183,17 @@ def run_sweep(
     sweep_dir = Path(sweep_dir)
     sweep_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_text(json.dumps(spec.__dict__, indent=2, sort_keys=True, default=str), sweep_dir / SWEEP_FILE)
-    runs = [r for r in spec.runs() if all(part in r.run_id for part in (only or []))]
+    for name, wanted, known in (("methods", methods, spec.methods), ("envs", envs, spec.envs)):
+        unknown = sorted(set(wanted or []) - set(known))
+        if unknown:
+            raise ValueError(f"{name} {unknown} are not in sweep {spec.name!r}, whose {name} are {list(known)}.")
+    runs = [r for r in spec.runs() if all(part in r.run_id for part in (only or []))
+            and (not methods or r.method in methods) and (not envs or r.env in envs)]
     if not runs:
-        raise ValueError(f"No run of sweep {spec.name!r} matches only={only}.")
+        raise ValueError(f"No run of sweep {spec.name!r} matches only={only}, methods={methods}, envs={envs}.")
+    if backend == "ray" and parallel != 1:
+        log.warning("parallel=%d is ignored with backend='ray': Ray schedules the runs (cpus_per_run=%s)",
+                    parallel, cpus_per_run)
     kwargs = {"examples_dir": str(examples_dir) if examples_dir else None, "timeout_s": timeout_s}
     bar = tqdm(total=len(runs), desc=f"sweep {spec.name}", disable=not progress)
     outcomes: list[RunOutcome] = []
