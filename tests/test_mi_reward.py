@@ -163,3 +163,30 @@ def test_mi_term_stays_small_off_a_narrow_experts_support():
                TensorDict(observation=next_states, batch_size=[255])).squeeze(-1)
     assert r_expert_units.min() < -1.0  # the defect this guards against
     assert r.abs().max() < 0.02 and r.max() <= 0.005 * 0.99  # r_f <= gamma with the fixed critic
+
+
+def test_marginal_units_make_the_mi_term_blind_to_the_occupancys_scale():
+    """What the default standardisation trades away (documented in design.rst): measured in the
+    marginals' own units, ``r_f`` of a collapsed occupancy equals that of a spread one, so the MI
+    term cannot penalise a policy whose states shrink to a point (standing still); in fixed
+    units (the critic's) the collapsed one scores lower."""
+    from tensordict import TensorDict
+
+    from torchrl_ndi.transforms import GaussianKernelCritic, MIReward
+
+    def batch(scale, n=256, d=11):
+        g = torch.Generator().manual_seed(0)
+        s = torch.randn(n, d, generator=g) * scale
+        nxt = s + 0.1 * scale * torch.randn(n, d, generator=g)
+        return TensorDict(observation=s, next=TensorDict(observation=nxt, reward=torch.zeros(n, 1), batch_size=[n]),
+                          batch_size=[n])
+
+    def mean_rf(standardization, scale):
+        t = MIReward(GaussianKernelCritic(11), lambda_f=1.0, standardization=standardization)
+        b = batch(scale)
+        t.inv(b.clone())  # the batch is the recent-transition memory too
+        return float(t(b.clone())["next", "reward"].mean())
+
+    own = [mean_rf("marginals", s) for s in (1e-3, 1.0, 10.0)]
+    assert max(own) - min(own) < 0.05
+    assert mean_rf("critic", 1e-3) < mean_rf("critic", 1.0) - 0.5
