@@ -10,8 +10,9 @@ from torchrl_ndi.training.loop import BestPolicyEvaluator, UpdateSchedule, is_du
 from torchrl_ndi.training.run_folder import RunConfigMismatch, RunFolder, RunFolderError
 from torchrl_ndi.training.run_setup import cut_csv_logs, make_collector, make_run_logger, resume_frames
 from torchrl_ndi.training.sac_updater import SACUpdater
+from torchrl_ndi.training.saved_policy import load_policy
 from torchrl_ndi.training.saturation import SaturationStopper
 from torchrl_ndi.training.supervised import FitResult, fit_loss_module, split_data
 from torchrl_ndi.training.value_dice_updater import ValueDICEUpdater
 
-__all__ = ["BestPolicyEvaluator", "UpdateSchedule", "is_due", "Checkpointer", "ReplayBufferState", "FitResult", "fit_loss_module", "split_data", "EvaluationResult", "SACUpdater", "ValueDICEUpdater", "SaturationStopper", "evaluate_policy", "PolicyScore", "score_policies", "finish_run", "fit_bc", "fit_density", "make_collector", "make_run_logger", "resume_frames", "RunFolder", "RunFolderError", "RunConfigMismatch", "ConfigError", "check_config", "cut_csv_logs"]
+__all__ = ["BestPolicyEvaluator", "UpdateSchedule", "is_due", "Checkpointer", "ReplayBufferState", "FitResult", "fit_loss_module", "split_data", "EvaluationResult", "SACUpdater", "ValueDICEUpdater", "SaturationStopper", "evaluate_policy", "PolicyScore", "score_policies", "finish_run", "fit_bc", "fit_density", "make_collector", "make_run_logger", "resume_frames", "RunFolder", "RunFolderError", "RunConfigMismatch", "ConfigError", "check_config", "cut_csv_logs", "load_policy"]

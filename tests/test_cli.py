@@ -1,0 +1,57 @@
+"""The torchrl-ndi command and load_policy: a saved policy back from its run folder."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from torchrl_ndi.envs import POINT_REACH_ID, make_env
+from torchrl_ndi.training import evaluate_policy, load_policy
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def bc_run(tmp_path_factory):
+    """A BC run (its policy has an observation standardiser) written by the CLI's train command."""
+    tmp = tmp_path_factory.mktemp("cli")
+    code = subprocess.call([sys.executable, "-m", "torchrl_ndi", "train", "bc", "bc.epochs=30",
+                            "bc.hidden_sizes=[16,16]", "progress=false", "eval.episodes=3", f"logger.log_dir={tmp}"])
+    assert code == 0
+    (run,) = [p.parent for p in tmp.rglob("final_policy.pt")]
+    return run
+
+
+def test_load_policy_rebuilds_the_saved_actor(bc_run):
+    actor, record, env_id = load_policy(bc_run)  # no best policy for BC: the final one
+    assert env_id == POINT_REACH_ID
+    saved = torch.load(bc_run / "final_policy.pt", weights_only=True)["actor"]
+    assert all(torch.equal(actor.state_dict()[k], v) for k, v in saved.items())
+    assert bool((actor.state_dict()["module.0.module.0.scale"] != 1).any())  # the standardiser's statistics
+    result = evaluate_policy(make_env(POINT_REACH_ID, seed=3), actor, num_episodes=3, max_steps=50)
+    assert abs(result.mean_return - record["eval_return"]) < 10  # the same policy, other episodes
+
+
+def test_evaluate_command_prints_the_return(bc_run):
+    out = subprocess.run([sys.executable, "-m", "torchrl_ndi", "evaluate", str(bc_run), "--episodes", "2"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads(out.stdout)
+    assert summary["env"] == POINT_REACH_ID and summary["episodes"] == 2 and summary["episode_length_mean"] == 50
+
+
+def test_load_policy_errors_name_the_problem(tmp_path, bc_run):
+    with pytest.raises(FileNotFoundError, match="not a run folder"):
+        load_policy(tmp_path)
+    with pytest.raises(ValueError, match="which must be"):
+        load_policy(bc_run, which="latest")
+
+
+def test_train_refuses_a_bad_setting_in_one_line():
+    out = subprocess.run([sys.executable, "-m", "torchrl_ndi", "train", "bc", "bc.epochs=-1"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 2 and out.stderr.strip().endswith("bc.epochs=-1: must be an integer > 0 (got -1)")
