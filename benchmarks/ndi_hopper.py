@@ -37,6 +37,8 @@ VARIANTS: dict[str, list[str]] = {
     "expert-replay": ["expert_replay.fraction=0.5"],
     "bc-pretrain": ["bc_pretrain.epochs=100"],
     "expert-replay+bc-pretrain": ["expert_replay.fraction=0.5", "bc_pretrain.epochs=100"],
+    "expert-replay+absorbing-perturbed": ["expert_replay.fraction=0.5", "reward.absorbing_reward=perturbed"],
+    "absorbing-perturbed": ["reward.absorbing_reward=perturbed"],
 }
 #: Hopper's protocol: 1000-step episodes, evaluation and checkpoint every 10k steps, 1 thread.
 PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.interval=10000", "threads=1",
