@@ -39,6 +39,7 @@ VARIANTS: dict[str, list[str]] = {
     "expert-replay+bc-pretrain": ["expert_replay.fraction=0.5", "bc_pretrain.epochs=100"],
     "expert-replay+absorbing-perturbed": ["expert_replay.fraction=0.5", "reward.absorbing_reward=perturbed"],
     "absorbing-perturbed": ["reward.absorbing_reward=perturbed"],
+    "expert-replay+critic-layer-norm": ["expert_replay.fraction=0.5", "sac.critic_layer_norm=true"],
 }
 #: Hopper's protocol: 1000-step episodes, evaluation and checkpoint every 10k steps, 1 thread.
 PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.interval=10000", "threads=1",

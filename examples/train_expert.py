@@ -56,7 +56,8 @@ def main(cfg: DictConfig) -> float:
     obs_spec, action_spec = train_env.observation_spec["observation"], train_env.action_spec
     hidden = tuple(cfg.sac.hidden_sizes)
     actor = make_sac_actor(obs_spec, action_spec, hidden_sizes=hidden, device=device)
-    qvalue = make_sac_qvalue(obs_spec, action_spec, hidden_sizes=hidden, device=device)
+    qvalue = make_sac_qvalue(obs_spec, action_spec, hidden_sizes=hidden, layer_norm=cfg.sac.critic_layer_norm,
+                             device=device)
     loss, target_updater = make_sac_loss(actor, qvalue, gamma=cfg.sac.gamma, tau=cfg.sac.tau, action_spec=action_spec,
                                          implementation=cfg.sac.implementation, matmul_dtype=cfg.sac.matmul_dtype)
     sac = SACUpdater(loss, target_updater, actor_lr=cfg.sac.actor_lr, critic_lr=cfg.sac.critic_lr,

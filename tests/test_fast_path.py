@@ -36,9 +36,10 @@ def _specs(low=-2.0, high=1.0):
     return Unbounded(shape=(OBS,)), Bounded(low, high, shape=(ACT,))
 
 
-def _losses(matmul_dtype=torch.float32, low=-2.0, high=1.0):
+def _losses(matmul_dtype=torch.float32, low=-2.0, high=1.0, layer_norm=False):
     obs, act = _specs(low, high)
-    actor, qvalue = make_sac_actor(obs, act, hidden_sizes=(32, 32)), make_sac_qvalue(obs, act, hidden_sizes=(32, 32))
+    actor = make_sac_actor(obs, act, hidden_sizes=(32, 32))
+    qvalue = make_sac_qvalue(obs, act, hidden_sizes=(32, 32), layer_norm=layer_norm)
     ref = SACLoss(actor, qvalue, action_spec=act, **SAC_KW)
     ref.make_value_estimator(gamma=0.99)
     fused = FusedSACLoss(actor, qvalue, action_spec=act, matmul_dtype=matmul_dtype, **SAC_KW)
@@ -66,10 +67,10 @@ def _grads(loss, batch, key):
     return out, [torch.zeros_like(p) if g is None else g for g, p in zip(grads, _params(loss))]
 
 
-@pytest.mark.parametrize("bounds", [(-2.0, 1.0), (-1.0, 1.0)])
+@pytest.mark.parametrize("bounds, layer_norm", [((-2.0, 1.0), False), ((-1.0, 1.0), False), ((-1.0, 1.0), True)])
 @pytest.mark.parametrize("key", ["loss_actor", "loss_qvalue", "loss_alpha"])
-def test_fused_float32_equals_sacloss_values_and_gradients(key, bounds):
-    ref, fused = _losses(torch.float32, *bounds)
+def test_fused_float32_equals_sacloss_values_and_gradients(key, bounds, layer_norm):
+    ref, fused = _losses(torch.float32, *bounds, layer_norm=layer_norm)
     batch = _batch()
     out_ref, g_ref = _grads(ref, batch, key)
     out_fused, g_fused = _grads(fused, batch, key)

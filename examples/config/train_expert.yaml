@@ -17,6 +17,7 @@ sac:                    # Haarnoja et al. (2018) defaults
   critic_lr: 3.0e-4
   alpha_lr: 3.0e-4
   hidden_sizes: [256, 256]
+  critic_layer_norm: false  # parameter-free LayerNorm in the Q-networks (curbs over-estimation on fixed data)
   implementation: fused    # fused: FusedSACLoss, SACLoss's losses as one pass of tensor code; torchrl: SACLoss itself
   matmul_dtype: float32    # fused only: float32 (default: bfloat16 slowed Hopper learning, issue 15), bfloat16, auto
   optimizer_layout: joint  # joint: one Adam with three parameter groups; separate: three (runs checkpointed before 2026-12-13)

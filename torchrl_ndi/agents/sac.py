@@ -86,12 +86,27 @@ def make_sac_qvalue(
     *,
     hidden_sizes: tuple[int, ...] = (256, 256),
     observation_key: str = "observation",
+    layer_norm: bool = False,
     device: torch.device | str | None = None,
 ) -> ValueOperator:
-    """A Q-network ``(observation, action) -> state_action_value`` (two ReLU layers of 256)."""
+    """A Q-network ``(observation, action) -> state_action_value`` (two ReLU layers of 256).
+
+    Keyword Args:
+        hidden_sizes: hidden layer widths.
+        observation_key: the observation entry it reads beside ``"action"``.
+        layer_norm: a parameter-free LayerNorm after each hidden layer (before the ReLU). It
+            bounds the features a Q-value is read from, which curbs the over-estimation of
+            actions the data never tried, the failure of off-policy learning from fixed data
+            such as expert transitions (RLPD, Ball et al., 2023, uses it for the same reason).
+            Parameter-free so that :class:`~torchrl_ndi.objectives.FusedSACLoss` runs it as is.
+        device: where the parameters live.
+    """
     obs_dim, act_dim = _flat_dim(observation_spec, "observation"), _flat_dim(action_spec, "action")
+    norm = ({"norm_class": nn.LayerNorm,
+             "norm_kwargs": [{"normalized_shape": int(h), "elementwise_affine": False} for h in hidden_sizes]}
+            if layer_norm else {})
     net = MLP(in_features=obs_dim + act_dim, out_features=1, num_cells=list(hidden_sizes),
-              activation_class=nn.ReLU, device=device)
+              activation_class=nn.ReLU, device=device, **norm)
     return ValueOperator(net, in_keys=[observation_key, "action"])
 
 
