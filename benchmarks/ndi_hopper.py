@@ -47,7 +47,7 @@ PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.int
 #: The paper's Table 9 (25 demonstrations, steps to expert level) for NDI on Hopper, as its
 #: appendix states it: about 0.5M for NDI (the per-method figures are cut from our copy).
 PAPER_TABLE9 = "about 0.5M (25 demonstrations, to expert level)"
-CURVES = ("eval/return.csv", "eval/imitation_return.csv")
+CURVES = ("eval/return.csv", "eval/imitation_return.csv", "train/loss_actor.csv", "train/alpha.csv")
 
 
 def command(variant: str, seed: int, out: Path, env: str, model: str, frames: int) -> list[str]:
@@ -74,6 +74,7 @@ def report(args: argparse.Namespace) -> None:
     if not runs:
         raise SystemExit(f"no run folders under {out}/<variant>/{args.env}/")
     curves: dict[tuple[str, str], dict[int, dict[int, float]]] = {}
+    q_peak: dict[tuple[str, str], dict[int, float]] = {}
     for (variant, model), seeds in runs.items():
         for seed, run in seeds.items():
             dest = results / "curves" / f"{variant}_{model}_seed{seed}"
@@ -87,6 +88,9 @@ def report(args: argparse.Namespace) -> None:
                 shutil.copyfile(cmd, dest / "overrides.yaml")
             steps, values = read_scalar_csv(run / "logs" / "scalars" / CURVES[0])
             curves.setdefault((variant, model), {})[seed] = dict(zip(steps, values))
+            # SAC's actor loss is alpha log pi - Q(s, pi(s)): minus it is the critic's value estimate
+            _, actor_loss = read_scalar_csv(run / "logs" / "scalars" / "train/loss_actor.csv")
+            q_peak.setdefault((variant, model), {})[seed] = -min(actor_loss) if actor_loss else float("nan")
 
     def norm(r: float) -> float:
         return (r - ref.random_mean) / (ref.expert_mean - ref.random_mean)
@@ -98,15 +102,22 @@ def report(args: argparse.Namespace) -> None:
               f"overrides of its row (`{' '.join(PROTOCOL)}`, plus those in `curves/<run>/overrides.yaml`). "
               "Runs ran two at a time, 1 thread each; returns do not depend on the load. A return near 1000 "
               "with a small spread is the hopper standing still (its healthy bonus alone).", "",
-              "| row | seeds | last step | last return per seed | best return per seed | steps to 0.9 per seed |",
-              "|---|---|---|---|---|---|"]
+              "Peak Q: the run's largest value estimate Q(s, pi(s)), read as minus SAC's actor loss "
+              "(alpha log pi - Q). Every NDI reward is <= 0 (plus at most 0.005 of MI term) and the entropy "
+              "bonus -alpha log pi averages at most alpha log 8 on Hopper's [-1, 1]^3 actions, so a true "
+              "soft value is at most about (0.005 + 2.08 alpha) / (1 - gamma), 210 alpha at gamma 0.99 "
+              "(alpha stays within 0.5-2.5 in these runs: curves/<run>/train/alpha.csv).", "",
+              "| row | seeds | last step | last return per seed | best return per seed | steps to 0.9 per seed "
+              "| peak Q per seed |",
+              "|---|---|---|---|---|---|---|"]
     for (variant, model), seeds in sorted(curves.items()):
         last = {s: max(c) for s, c in seeds.items()}
         to90 = {s: next((k for k in sorted(c) if norm(c[k]) >= 0.9), None) for s, c in seeds.items()}
         lines.append(f"| {variant}, {model} | {len(seeds)} | {', '.join(str(last[s]) for s in sorted(seeds))} | "
                      + ", ".join(f"{seeds[s][last[s]]:.0f}" for s in sorted(seeds)) + " | "
                      + ", ".join(f"{max(seeds[s].values()):.0f} ({norm(max(seeds[s].values())):.2f})" for s in sorted(seeds))
-                     + " | " + ", ".join("not yet" if to90[s] is None else str(to90[s]) for s in sorted(seeds)) + " |")
+                     + " | " + ", ".join("not yet" if to90[s] is None else str(to90[s]) for s in sorted(seeds))
+                     + " | " + ", ".join(f"{q_peak[(variant, model)][s]:.0f}" for s in sorted(seeds)) + " |")
     lines += ["", f"The paper's Table 9 for NDI on Hopper: {PAPER_TABLE9}.", "", "## Curves (return at each evaluation)", ""]
     steps = sorted({k for seeds in curves.values() for c in seeds.values() for k in c})
     names = [(v, m, s) for (v, m), seeds in sorted(curves.items()) for s in sorted(seeds)]
