@@ -1,0 +1,11 @@
+- env.name=Hopper-v5
+- env.max_episode_steps=1000
+- sac.total_frames=300000
+- eval.interval=10000
+- checkpoint.interval=10000
+- expert_replay.fraction=0.5
+- seed=1
+- threads=1
+- progress=false
+- logger.log_dir=/root/runs/er
+- logger.exp_name=ndi_er50
