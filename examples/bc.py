@@ -65,6 +65,7 @@ def main(cfg: DictConfig) -> float:
         logger.log_scalar("eval/return", result.mean_return, step=len(fit.train_loss))
     atomic_torch_save({"actor": actor.state_dict(), "eval_return": result.mean_return,
                        "epochs": len(fit.train_loss)}, run_dir / "final_policy.pt")
+    run_folder.release()  # the next writer may take the folder
     return result.mean_return
 
 

@@ -169,6 +169,7 @@ def main(cfg: DictConfig) -> float:
 
     final = finish_run(eval_env, actor, env_id=cfg.env.name, run_dir=run_dir, frames=frames,
                        episodes=cfg.eval.episodes, max_steps=max_steps)
+    run_folder.release()  # the next writer may take the folder
     return final["eval_return"]
 
 

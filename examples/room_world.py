@@ -115,6 +115,7 @@ def main(cfg: DictConfig) -> float:
                        "metric": "rooms_visited"}, run_dir / "final_policy.pt")
     log.info("lambda_f %g seed %d: %.2f rooms visited on average over %d episodes", cfg.reward.lambda_f, cfg.seed,
              result["rooms_visited_mean"], cfg.eval.episodes)
+    run_folder.release()  # the next writer may take the folder
     return result["rooms_visited_mean"]
 
 

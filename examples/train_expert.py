@@ -120,6 +120,7 @@ def main(cfg: DictConfig) -> float:
     # the final policy measured as every method's is (a sweep's "sac" oracle reads it)
     finish_run(eval_env, actor, env_id=cfg.env.name, run_dir=run_dir, frames=frames, episodes=cfg.eval.episodes,
                max_steps=max_steps)
+    run_folder.release()  # the next writer may take the folder
     return evaluator.best
 
 

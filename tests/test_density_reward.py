@@ -1,6 +1,5 @@
 import pytest
 import torch
-from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import Compose
 from torchrl.envs.utils import check_env_specs

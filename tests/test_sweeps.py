@@ -76,7 +76,10 @@ def _fake_run(root: Path, method: str, seed: int, final: float, curve: list[tupl
 def test_report_tables_match_a_hand_computation(tmp_path):
     ref = reference_returns(POINT_REACH_ID)
     gap = ref.expert_mean - ref.random_mean
-    at = lambda score: ref.random_mean + score * gap  # the return with this normalised score
+
+    def at(score):  # the return with this normalised score
+        return ref.random_mean + score * gap
+
     _fake_run(tmp_path, "ndi", 0, at(0.8), [(1000, at(0.2)), (2000, at(0.95)), (3000, at(0.8))])
     _fake_run(tmp_path, "ndi", 1, at(1.0), [(1000, at(0.5)), (2000, at(0.7)), (3000, at(1.0))], seconds=180.0)
     _fake_run(tmp_path, "gail", 0, at(0.1), [(1000, at(0.0)), (2000, at(0.1))])
