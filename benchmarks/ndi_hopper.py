@@ -106,7 +106,7 @@ def report(args: argparse.Namespace) -> None:
               "(alpha log pi - Q). Every NDI reward is <= 0 (plus at most 0.005 of MI term) and the entropy "
               "bonus -alpha log pi averages at most alpha log 8 on Hopper's [-1, 1]^3 actions, so a true "
               "soft value is at most about (0.005 + 2.08 alpha) / (1 - gamma), 210 alpha at gamma 0.99 "
-              "(alpha stays within 0.5-2.5 in these runs: curves/<run>/train/alpha.csv).", "",
+              "(each run's temperature: curves/<run>/train/alpha.csv).", "",
               "| row | seeds | last step | last return per seed | best return per seed | steps to 0.9 per seed "
               "| peak Q per seed |",
               "|---|---|---|---|---|---|---|"]

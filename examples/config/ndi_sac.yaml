@@ -31,8 +31,9 @@ reward:
   floor_margin: 20.0    # shape=log: nats below that quantile
   mi_marginals: recent  # recent: the last 1000 transitions written (the current policy); batch: the sampled batch
   absorbing_states: true
-  absorbing_reward: floor  # floor: a fall earns the floor forever; perturbed: the median reward of expert pairs
-                           # perturbed by 1 expert std (a fall = clearly off the support forever), no clip
+  absorbing_reward: perturbed  # a fall earns, forever, the median reward of expert pairs perturbed by 1 expert
+                               # std (clearly off the support, no clip); floor: the reward's floor (-13.8), whose
+                               # scale made the critic diverge (issue 15, docs: design)
   diagnose: true        # score expert, perturbed-expert and random pairs first: run folder's reward_diagnostic.md
   cache_density: true   # log q computed once per transition, when it enters the replay buffer
 

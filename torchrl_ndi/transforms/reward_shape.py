@@ -180,7 +180,7 @@ class DensityRewardShape:
         floor_quantile: float = 0.01,
         floor_margin: float = 20.0,
         scale: float | str = 1.0,
-        absorbing: str = "floor",
+        absorbing: str = "perturbed",
         absorbing_noise: float = 1.0,
         seed: int = 0,
         observation_key: NestedKey = "observation",
@@ -189,7 +189,9 @@ class DensityRewardShape:
         """:meth:`from_log_probs` of ``density``'s ``log q`` on the expert's own pairs.
 
         Keyword Args:
-            absorbing: ``"floor"`` (default) or ``"perturbed"`` (see :attr:`absorbing`).
+            absorbing: ``"perturbed"`` (default) or ``"floor"`` (see :attr:`absorbing`). The floor
+                is many times any reward a policy collects, and SAC's critic diverged with it
+                (measured in the design notes, "Early termination: absorbing states").
             absorbing_noise: ``"perturbed"``: the noise, in expert standard deviations per
                 dimension. Default ``1.0``.
             seed: seeds that noise.
