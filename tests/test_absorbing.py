@@ -78,3 +78,43 @@ def test_absorbing_bad_input():
         AbsorbingStateReward(float("-inf"))
     with pytest.raises(KeyError, match="terminated"):
         AbsorbingStateReward(-1.0)(make_batch(3).exclude(("next", "terminated")))
+
+
+def test_model_selection_charges_a_fall_for_the_steps_it_did_not_live():
+    """A policy that falls at once must not outscore one that imitates the whole episode: with an
+    all-negative reward the plain episode sum is shorter, so less negative, for the faller."""
+    from tensordict import TensorDict
+    from torchrl.envs import EnvBase
+
+    from torchrl_ndi.training import evaluate_policy
+    from torchrl_ndi.transforms import AbsorbingStateReward
+
+    class Steps(EnvBase):  # falls after `fall_at` steps; every step's (imitation) reward is -1
+        def __init__(self, fall_at):
+            super().__init__(batch_size=[])
+            from torchrl.data import Bounded, Composite, Unbounded
+            self.observation_spec = Composite(observation=Unbounded(shape=(1,)))
+            self.action_spec = Bounded(-1.0, 1.0, shape=(1,))
+            self.reward_spec = Unbounded(shape=(1,))
+            self.fall_at, self.t = fall_at, 0
+
+        def _reset(self, td):
+            self.t = 0
+            return TensorDict(observation=torch.zeros(1), done=torch.zeros(1, dtype=torch.bool),
+                              terminated=torch.zeros(1, dtype=torch.bool))
+
+        def _step(self, td):
+            self.t += 1
+            fell = self.t >= self.fall_at
+            return TensorDict(observation=torch.zeros(1), reward=-torch.ones(1), done=torch.tensor([fell]),
+                              terminated=torch.tensor([fell]))
+
+        def _set_seed(self, seed):
+            pass
+
+    absorbing = AbsorbingStateReward(-2.0, gamma=0.99, floor=False)
+    falls = evaluate_policy(Steps(5), None, num_episodes=1, max_steps=100, imitation_reward=absorbing)
+    lives = evaluate_policy(Steps(10_000), None, num_episodes=1, max_steps=100, imitation_reward=absorbing)
+    assert falls.imitation_returns.item() == pytest.approx(-5 - 2.0 * 95)
+    assert lives.imitation_returns.item() == pytest.approx(-100)
+    assert lives.imitation_returns.item() > falls.imitation_returns.item()

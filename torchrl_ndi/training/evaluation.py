@@ -8,6 +8,8 @@ from tensordict import TensorDictBase
 from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
+from torchrl_ndi.transforms.absorbing import AbsorbingStateReward
+
 __all__ = ["EvaluationResult", "evaluate_policy"]
 
 
@@ -19,7 +21,9 @@ class EvaluationResult:
         returns: true env return of each episode.
         lengths: length of each episode.
         imitation_returns: return of each episode under the imitation reward (when a
-            reward transform was given), used for the paper's model selection.
+            reward transform was given), used for the paper's model selection. Over the whole
+            episode limit: an episode that ended in a fall is charged the absorbing state's
+            reward for each step it did not live (see :func:`evaluate_policy`).
         rollouts: the episodes themselves (flat transitions), for further metrics.
     """
 
@@ -35,6 +39,12 @@ class EvaluationResult:
     @property
     def std_return(self) -> float:
         return self.returns.std(unbiased=False).item()
+
+
+def _absorbing_part(transform):
+    """The :class:`~torchrl_ndi.transforms.AbsorbingStateReward` of a reward transform, if any."""
+    parts = list(transform) if hasattr(transform, "__iter__") else [transform]
+    return next((t for t in parts if isinstance(t, AbsorbingStateReward)), None)
 
 
 @torch.no_grad()
@@ -75,6 +85,16 @@ def evaluate_policy(
         # every visited state, and a one-step episode is not a batch of one
         scored = imitation_reward(torch.cat(rollouts, 0).clone())["next", "reward"].reshape(-1)
         imitation = [chunk.sum().item() for chunk in torch.split(scored, lengths)]
+        absorbing = _absorbing_part(imitation_reward)
+        if absorbing is not None:
+            # the transform gave each fall the discounted value of its absorbing tail, right for
+            # SAC's targets; an undiscounted episode sum must instead charge the absorbing reward
+            # for every step the episode did not live, or a policy that falls at once (a short
+            # sum of negative rewards) outscores one that imitates for the whole episode
+            for i, rollout in enumerate(rollouts):
+                if bool(rollout["next", absorbing.terminated_key].reshape(-1)[-1]):
+                    imitation[i] += (absorbing.absorbing_reward * (max_steps - lengths[i])
+                                     - absorbing.gamma * absorbing.absorbing_value)
     return EvaluationResult(
         returns=torch.tensor(returns),
         lengths=torch.tensor(lengths),
