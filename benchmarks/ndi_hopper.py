@@ -44,10 +44,10 @@ VARIANTS: dict[str, list[str]] = {
 #: Hopper's protocol: 1000-step episodes, evaluation and checkpoint every 10k steps, 1 thread.
 PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.interval=10000", "threads=1",
             "progress=false"]
-#: The paper's Table 9 (25 demonstrations, steps to expert level) for NDI on Hopper, as its
-#: appendix states it: about 0.5M for NDI (the per-method figures are cut from our copy).
-PAPER_TABLE9 = "about 0.5M (25 demonstrations, to expert level)"
-CURVES = ("eval/return.csv", "eval/imitation_return.csv", "train/loss_actor.csv", "train/alpha.csv")
+#: The paper's Table 9 for NDI on Hopper (25 demonstrations, steps to expert level) as issue 15
+#: quotes it; the per-method figures are cut from our copy of the appendix.
+PAPER_TABLE9 = "0.5M (NDI+MADE) and 0.8M (NDI+EBM), as issue 15 quotes it (25 demonstrations, to expert level)"
+CURVES = ("eval/return.csv", "eval/imitation_return.csv", "train/loss_actor.csv", "train/alpha.csv", "train/fps.csv")
 
 
 def command(variant: str, seed: int, out: Path, env: str, model: str, frames: int) -> list[str]:
