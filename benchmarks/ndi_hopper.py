@@ -13,7 +13,8 @@ paper's Table 9, and a plot::
 
 A run folder is ``OUT/<variant>/<model>_seed<N>`` (the example's own layout under
 ``logger.log_dir=OUT logger.exp_name=<variant>``). Runs that stopped early are reported as far
-as they got; the table says so.
+as they got; the table says so. The table reads the curves already committed under
+``--results`` too, so runs of earlier sessions stay in it after their folders are gone.
 """
 from __future__ import annotations
 
@@ -44,9 +45,10 @@ VARIANTS: dict[str, list[str]] = {
 #: Hopper's protocol: 1000-step episodes, evaluation and checkpoint every 10k steps, 1 thread.
 PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.interval=10000", "threads=1",
             "progress=false"]
-#: The paper's Table 9 for NDI on Hopper (25 demonstrations, steps to expert level) as issue 15
-#: quotes it; the per-method figures are cut from our copy of the appendix.
-PAPER_TABLE9 = "0.5M (NDI+MADE) and 0.8M (NDI+EBM), as issue 15 quotes it (25 demonstrations, to expert level)"
+#: The paper's Table 9 for NDI on Hopper (appendix, Table 9: mean +- std of the env steps to expert
+#: level with 25 demonstrations; the rows are NDI+MADE then NDI+EBM).
+PAPER_TABLE9 = {"made": "0.8M +- 0.2M", "ebm": "0.5M +- 0.1M"}
+PAPER_TABLE9_NOTE = "env steps to expert level with 25 demonstrations (appendix, Table 9)"
 CURVES = ("eval/return.csv", "eval/imitation_return.csv", "train/loss_actor.csv", "train/alpha.csv", "train/fps.csv")
 
 
@@ -67,14 +69,21 @@ def _runs(out: Path, env: str):
     return found
 
 
+def _committed_curves(curves_dir: Path) -> dict[tuple[str, str, int], Path]:
+    """``{(variant, model, seed): folder}`` of the curves copied into the results folder so far."""
+    found = {}
+    for d in sorted(curves_dir.glob("*_seed*")):
+        head, seed = d.name.rsplit("_seed", 1)
+        variant, model = head.rsplit("_", 1)
+        if variant in VARIANTS and (d / CURVES[0]).exists():
+            found[(variant, model, int(seed))] = d
+    return found
+
+
 def report(args: argparse.Namespace) -> None:
     out, results = Path(args.out), Path(args.results)
     ref = reference_returns(args.env)
     runs = _runs(out, args.env)
-    if not runs:
-        raise SystemExit(f"no run folders under {out}/<variant>/{args.env}/")
-    curves: dict[tuple[str, str], dict[int, dict[int, float]]] = {}
-    q_peak: dict[tuple[str, str], dict[int, float]] = {}
     for (variant, model), seeds in runs.items():
         for seed, run in seeds.items():
             dest = results / "curves" / f"{variant}_{model}_seed{seed}"
@@ -86,11 +95,18 @@ def report(args: argparse.Namespace) -> None:
             cmd = run / ".hydra" / "overrides.yaml"
             if cmd.exists():
                 shutil.copyfile(cmd, dest / "overrides.yaml")
-            steps, values = read_scalar_csv(run / "logs" / "scalars" / CURVES[0])
-            curves.setdefault((variant, model), {})[seed] = dict(zip(steps, values))
-            # SAC's actor loss is alpha log pi - Q(s, pi(s)): minus it is the critic's value estimate
-            _, actor_loss = read_scalar_csv(run / "logs" / "scalars" / "train/loss_actor.csv")
-            q_peak.setdefault((variant, model), {})[seed] = -min(actor_loss) if actor_loss else float("nan")
+    # the table reads the committed copies, so runs of earlier sessions (whose folders are gone)
+    # stay in it beside the ones just copied
+    curves: dict[tuple[str, str], dict[int, dict[int, float]]] = {}
+    q_peak: dict[tuple[str, str], dict[int, float]] = {}
+    for (variant, model, seed), curve_dir in _committed_curves(results / "curves").items():
+        steps, values = read_scalar_csv(curve_dir / CURVES[0])
+        curves.setdefault((variant, model), {})[seed] = dict(zip(steps, values))
+        # SAC's actor loss is alpha log pi - Q(s, pi(s)): minus it is the critic's value estimate
+        _, actor_loss = read_scalar_csv(curve_dir / "train/loss_actor.csv")
+        q_peak.setdefault((variant, model), {})[seed] = -min(actor_loss) if actor_loss else float("nan")
+    if not curves:
+        raise SystemExit(f"no run folders under {out}/<variant>/{args.env}/ and no curves in {results}/curves/")
 
     def norm(r: float) -> float:
         return (r - ref.random_mean) / (ref.expert_mean - ref.random_mean)
@@ -118,7 +134,10 @@ def report(args: argparse.Namespace) -> None:
                      + ", ".join(f"{max(seeds[s].values()):.0f} ({norm(max(seeds[s].values())):.2f})" for s in sorted(seeds))
                      + " | " + ", ".join("not yet" if to90[s] is None else str(to90[s]) for s in sorted(seeds))
                      + " | " + ", ".join(f"{q_peak[(variant, model)][s]:.0f}" for s in sorted(seeds)) + " |")
-    lines += ["", f"The paper's Table 9 for NDI on Hopper: {PAPER_TABLE9}.", "", "## Curves (return at each evaluation)", ""]
+    lines += ["", "The paper's Table 9 for NDI on Hopper, " + PAPER_TABLE9_NOTE + ": "
+              + ", ".join(f"NDI+{m.upper()} {v}" for m, v in PAPER_TABLE9.items())
+              + ". Ours: one demonstration, to 0.9 of the expert's return.", "",
+              "## Curves (return at each evaluation)", ""]
     steps = sorted({k for seeds in curves.values() for c in seeds.values() for k in c})
     names = [(v, m, s) for (v, m), seeds in sorted(curves.items()) for s in sorted(seeds)]
     lines += ["| env steps | " + " | ".join(f"{v} {m} s{s}" for v, m, s in names) + " |",

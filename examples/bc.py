@@ -18,10 +18,9 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
 from torchrl_ndi.agents import Standardizer, make_sac_actor
-from torchrl_ndi.atomic_io import atomic_torch_save
 from torchrl_ndi.envs import episode_limit, make_env
 from torchrl_ndi.experts import expert_demonstrations
-from torchrl_ndi.training import check_config, evaluate_policy, fit_bc, make_run_logger, RunFolder
+from torchrl_ndi.training import check_config, finish_run, fit_bc, make_run_logger, RunFolder
 
 log = logging.getLogger("bc")
 
@@ -53,20 +52,18 @@ def main(cfg: DictConfig) -> float:
     log.info("BC stopped after %d epochs (best %d, validation loss %.4f)", len(fit.train_loss), fit.best_epoch,
              fit.validation_loss[fit.best_epoch] if fit.validation_loss else float("nan"))
 
-    # ---- Deterministic evaluation on the true env reward -----------------------------------
-    result = evaluate_policy(env, actor, num_episodes=cfg.eval.episodes, max_steps=max_steps)
-    log.info("eval return %.2f +- %.2f over %d episodes", result.mean_return, result.std_return, cfg.eval.episodes)
+    # ---- Evaluation as every method is evaluated (return and imitation KL) -------------------
+    final = finish_run(env, actor, env_id=cfg.env.name, run_dir=run_dir, frames=0, episodes=cfg.eval.episodes,
+                       max_steps=max_steps, epochs=len(fit.train_loss))
     logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True))
     if logger is not None:
         for epoch, value in enumerate(fit.train_loss):
             logger.log_scalar("train/loss_bc", value, step=epoch)
         for epoch, value in enumerate(fit.validation_loss):
             logger.log_scalar("validation/loss_bc", value, step=epoch)
-        logger.log_scalar("eval/return", result.mean_return, step=len(fit.train_loss))
-    atomic_torch_save({"actor": actor.state_dict(), "eval_return": result.mean_return,
-                       "epochs": len(fit.train_loss)}, run_dir / "final_policy.pt")
+        logger.log_scalar("eval/return", final["eval_return"], step=len(fit.train_loss))
     run_folder.release()  # the next writer may take the folder
-    return result.mean_return
+    return final["eval_return"]
 
 
 if __name__ == "__main__":

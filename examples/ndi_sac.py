@@ -4,8 +4,8 @@ Kim, Jindal, Song, Song, Sui, Ermon, "Imitation with Neural Density Models", Neu
 
     python examples/ndi_sac.py                                   # PointReach, MADE, 1 demo
     python examples/ndi_sac.py density.model=ebm reward.lambda_f=0.01 seed=1
-    python examples/ndi_sac.py env.name=Hopper-v5 sac.total_frames=300000 eval.interval=10000 threads=1
-    python examples/ndi_sac.py env.name=Hopper-v5 expert_replay.fraction=0.5   # + expert replay
+    python examples/ndi_sac.py env=hopper sac.total_frames=300000 threads=1   # a task preset
+    python examples/ndi_sac.py env=hopper expert_replay.fraction=0.5           # + expert replay
 
 Phase 1 fits a density q(s, a) to the expert's state-action pairs. Phase 2 runs SAC on
 the reward log q(s, a) + lambda_f * r_f (the MI term of the SAELBO), computed by

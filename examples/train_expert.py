@@ -1,6 +1,6 @@
 """Train a SAC expert on the true environment reward (the source of the demonstrations).
 
-    python examples/train_expert.py env.name=Hopper-v5 sac.total_frames=1000000 threads=1
+    python examples/train_expert.py env=hopper threads=1
 
 The best policy by deterministic evaluation return is kept in the run folder as
 ``best_policy.pt``; re-running the same command resumes from ``checkpoint.pt``.

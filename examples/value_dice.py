@@ -1,7 +1,7 @@
 """ValueDICE, top to bottom: the same loop as the other scripts, with a saddle-point loss and no reward.
 
     python examples/value_dice.py                                 # PointReach, 1 demonstration
-    python examples/value_dice.py env.name=Hopper-v5 sac.total_frames=100000
+    python examples/value_dice.py env=hopper sac.total_frames=100000
 
 There is no reward transform and no critic: ``nu(s, a)`` and the actor play the min-max game
 of :class:`~torchrl_ndi.objectives.ValueDICELoss` on expert and replay batches. One backward

@@ -14,11 +14,65 @@ from torchrl_ndi.training import ConfigError, check_config
 ROOT = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize("path", sorted((ROOT / "examples" / "config").glob("*.yaml")), ids=lambda p: p.stem)
-def test_every_shipped_config_passes(path):
-    cfg = yaml.safe_load(path.read_text())
-    cfg.pop("hydra", None)
-    check_config(cfg)
+CONFIG_DIR = ROOT / "examples" / "config"
+SCRIPT_CONFIGS = sorted(p.stem for p in CONFIG_DIR.glob("*.yaml"))
+ENV_PRESETS = sorted(p.stem for p in (CONFIG_DIR / "env").glob("*.yaml"))
+
+
+def _compose(name: str, overrides=()) -> dict:
+    from hydra import compose, initialize_config_dir
+    from omegaconf import OmegaConf
+
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        cfg = compose(name, overrides=list(overrides))
+    config = OmegaConf.to_container(cfg, resolve=True)
+    config.pop("hydra", None)
+    return config
+
+
+@pytest.mark.parametrize("name", SCRIPT_CONFIGS)
+def test_every_shipped_config_passes(name):
+    overrides = ["run_dir=x"] if name in ("export_expert", "select_expert") else []  # their one required key
+    check_config(_compose(name, overrides))
+
+
+def _uses_env_group(name: str) -> bool:
+    return "- env:" in (CONFIG_DIR / f"{name}.yaml").read_text()
+
+
+@pytest.mark.parametrize("preset", ENV_PRESETS)
+@pytest.mark.parametrize("name", [n for n in SCRIPT_CONFIGS if _uses_env_group(n)])
+def test_env_presets_set_task_budget_and_intervals(name, preset):
+    """``env=<preset>`` gives every script the task's episode limit, budget and intervals (issue 17)."""
+    config = _compose(name, [f"env={preset}"])
+    check_config(config)
+    env = config["env"]
+    if "sac" in config:
+        assert config["sac"]["total_frames"] == env["frames"]
+    if "interval" in config.get("eval", {}):
+        assert config["eval"]["interval"] == env["eval_interval"]
+    if "checkpoint" in config:
+        assert config["checkpoint"]["interval"] == env["checkpoint_interval"]
+    if preset != "point_reach":  # MuJoCo: 1000-step episodes, never the 50 of PointReach
+        assert env["max_episode_steps"] == 1000
+
+
+def test_env_preset_names_a_task_with_a_shipped_expert():
+    from torchrl_ndi.experts import available_experts
+
+    for preset in ENV_PRESETS:
+        name = yaml.safe_load((CONFIG_DIR / "env" / f"{preset}.yaml").read_text())["name"]
+        assert name in available_experts() or name.startswith("torchrl_ndi/"), (preset, name)
+
+
+def test_overrides_beat_presets_and_shared_blocks():
+    config = _compose("ndi_sac", ["env=hopper", "sac.total_frames=5000", "logger=tensorboard", "eval.episodes=3"])
+    assert config["env"]["name"] == "Hopper-v5" and config["sac"]["total_frames"] == 5000
+    assert config["logger"] == {"backend": "tensorboard", "log_dir": "runs", "exp_name": "ndi_sac"}
+    assert config["eval"] == {"interval": 10000, "episodes": 3}
+    # train_expert keeps its own collection schedule over the shared SAC block
+    expert = _compose("train_expert")
+    assert (expert["sac"]["init_random_frames"], expert["sac"]["frames_per_batch"]) == (10000, 1000)
 
 
 @pytest.mark.parametrize("config, message", [

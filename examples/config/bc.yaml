@@ -1,8 +1,10 @@
 # Behavioural cloning baseline (Kim et al., NeurIPS 2021, appendix B).
-#   python examples/bc.py env.name=Hopper-v5 env.max_episode_steps=1000 demonstrations.num_trajectories=1
-env:
-  name: torchrl_ndi/PointReach-v0
-  max_episode_steps: null    # evaluation episode limit; null: the env's registered one (50 PointReach, 1000 MuJoCo)
+#   python examples/bc.py env=hopper demonstrations.num_trajectories=1
+defaults:
+  - env: point_reach
+  - logger: csv
+  - runtime: default
+  - _self_
 
 demonstrations:
   path: null
@@ -22,17 +24,8 @@ eval:
   episodes: 10
 
 logger:
-  backend: csv
   exp_name: bc
-  log_dir: runs
-
-seed: 0
-device: cpu
-threads: 0              # torch intra-op threads; 0 = torch's default (1 per core is best beside other jobs)
-progress: true
 
 hydra:
   run:
     dir: ${logger.log_dir}/${logger.exp_name}/${env.name}/seed${seed}
-  job:
-    chdir: false

@@ -1,10 +1,14 @@
 # ValueDICE (Kostrikov, Nachum & Tompson, ICLR 2020), the paper's off-policy baseline.
 # Defaults follow the public code (google-research/value_dice, train_eval.py flags and
 # value_dice.py); each line says where it came from. Overrides as in ndi_sac.yaml, e.g.
-#   python examples/value_dice.py env.name=Hopper-v5 demonstrations.num_trajectories=1
-env:
-  name: torchrl_ndi/PointReach-v0
-  max_episode_steps: null    # evaluation episode limit; null: the env's registered one (50 PointReach, 1000 MuJoCo)
+#   python examples/value_dice.py env=hopper sac.total_frames=100000
+defaults:
+  - env: point_reach
+  - eval: periodic
+  - logger: csv
+  - checkpoint: resumable
+  - runtime: default
+  - _self_
 
 demonstrations:
   path: null
@@ -25,7 +29,7 @@ value_dice:
                               # 1.2-1.3x the updates/s here (benchmarks/results/value_dice_update*.md), learning not yet compared
 
 sac:                          # the loop's shared settings (named as in the other scripts)
-  total_frames: 20000         # --max_timesteps is 1e5 for MuJoCo
+  total_frames: ${env.frames}  # the env preset's budget; the public code's --max_timesteps is 1e5 for MuJoCo
   init_random_frames: 2000    # --num_random_actions (uniform random actions)
   start_updates_frames: 1000  # --start_training_timesteps (updates start during the random phase)
   frames_per_batch: 50
@@ -39,27 +43,12 @@ bc_pretrain:
   epochs: 0                   # Table 8
   lr: 1.0e-3
 
-eval:
-  interval: 2000              # --eval_interval is 1000
+eval:                         # interval: the env preset's (--eval_interval is 1000)
   episodes: 5                 # the public code: 10
 
 logger:
-  backend: csv
   exp_name: value_dice
-  log_dir: runs
-
-checkpoint:
-  interval: 5000
-  resume: true
-  allow_config_change: false  # resume a run folder under another config (differences are logged)
-
-seed: 0
-device: cpu
-threads: 0              # torch intra-op threads; 0 = torch's default (1 per core is best beside other jobs)
-progress: true
 
 hydra:
   run:
     dir: ${logger.log_dir}/${logger.exp_name}/${env.name}/seed${seed}
-  job:
-    chdir: false

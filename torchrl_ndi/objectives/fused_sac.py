@@ -41,7 +41,7 @@ class FusedSACLoss(SACLoss):
 
     It is the fast path of NDI's SAC phase (Kim et al., "Imitation with Neural Density Models",
     NeurIPS 2021) and of the SAC-based baselines: ``benchmarks/results/sac_throughput.md``
-    measures it, and ``tests/test_fused_sac.py`` checks it against ``SACLoss``.
+    measures it, and ``tests/test_fast_path.py`` checks it against ``SACLoss``.
 
     Supported networks: an actor whose backbone is a chain of ``nn.Linear`` layers and
     parameter-free modules ending in a

@@ -67,7 +67,7 @@ def _scale(v):
 #: The patterns name settings the examples share, so one table checks every config.
 CONFIG_RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
     (r"^bc_pretrain\.epochs$", _non_negative_int, "an integer >= 0 (0 = off)"),
-    (r"(^|\.)(total_frames|frames_per_batch|batch_size|buffer_size|interval|[a-z_]*episodes|max_episode_steps"
+    (r"(^|\.)(total_frames|frames|frames_per_batch|batch_size|buffer_size|[a-z_]*interval|[a-z_]*episodes|max_episode_steps"
      r"|max_steps|num_trajectories|epochs|num_components|patience|embedding_dim|saturation_window|update_every"
      r"|max_demo_attempts)$", _positive_int, "an integer > 0"),
     (r"(^|\.)(init_random_frames|start_updates_frames|min_frames|[a-z_]*seed|threads|finalists"
