@@ -102,7 +102,7 @@ def main(cfg: DictConfig) -> float:
     stopper = SaturationStopper(window=cfg.discriminator.saturation_window,
                                 tolerance=cfg.discriminator.saturation_tolerance)
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
-    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "discriminator": discriminator,
+    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer, directory=run_dir / "replay_buffer"), "discriminator": discriminator,
                 "disc_opt": disc_opt, "evaluator": evaluator, "stopper": stopper, **sac.optimizers()}
     frames = resume_frames(checkpointer, stateful, resume=cfg.checkpoint.resume, env=train_env, seed=cfg.seed)
     logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True),

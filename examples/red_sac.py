@@ -122,7 +122,7 @@ def main(cfg: DictConfig) -> float:
                                     path=run_dir / "best_policy.pt", select_by="imitation",
                                     imitation_reward=reward_transform)  # RED: the highest support reward
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
-    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "predictor": predictor,
+    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer, directory=run_dir / "replay_buffer"), "predictor": predictor,
                 "evaluator": evaluator, **optimizers}
     frames = resume_frames(checkpointer, stateful, resume=cfg.checkpoint.resume, env=train_env, seed=cfg.seed)
     logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True),

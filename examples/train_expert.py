@@ -71,7 +71,7 @@ def main(cfg: DictConfig) -> float:
                                     path=run_dir / "best_policy.pt", select_by="return",
                                     keep_dir=run_dir / "policies" if cfg.eval.keep_policies else None)
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
-    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer), "evaluator": evaluator,
+    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer, directory=run_dir / "replay_buffer"), "evaluator": evaluator,
                 **sac.optimizers()}
     frames = resume_frames(checkpointer, stateful, resume=cfg.checkpoint.resume, env=train_env, seed=cfg.seed)
     learning_starts = cfg.sac.init_random_frames

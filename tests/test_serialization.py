@@ -60,6 +60,93 @@ def test_replay_buffer_state_saves_only_filled_rows(tmp_path):
     torch.testing.assert_close(back.storage[:120]["obs"], rb.storage[:120]["obs"])
 
 
+def _block_buffer(capacity: int):
+    from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
+
+    return TensorDictReplayBuffer(storage=LazyTensorStorage(capacity), batch_size=4)
+
+
+def _rows(n: int, offset: int = 0):
+    from tensordict import TensorDict
+
+    return TensorDict(obs=torch.arange(offset, offset + n, dtype=torch.float32)[:, None].expand(n, 3).clone(),
+                      done=torch.zeros(n, 1, dtype=torch.bool), batch_size=[n])
+
+
+def test_block_checkpoints_rewrite_only_changed_blocks_and_restore_exactly(tmp_path):
+    """Issue 16, case 8: an unchanged block is never written again; a save costs one block of memory."""
+    from torchrl_ndi.training import ReplayBufferState
+
+    rb = _block_buffer(1000)
+    rb.extend(_rows(250))
+    state = ReplayBufferState(rb, directory=tmp_path / "blocks", block_rows=100)
+    ckpt = Checkpointer(tmp_path / "ckpt.pt")
+    ckpt.save({"rb": state})
+    first = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "blocks").iterdir()}
+    assert len(first) == 3 and ckpt.path.stat().st_size < 20_000  # the rows live in the blocks
+    rb.extend(_rows(30, offset=250))  # fills block 2 (50 -> 80 rows)
+    ckpt.save({"rb": state})
+    listing = torch.load(ckpt.path, weights_only=True)["objects"]["rb"]
+    assert listing["written"] == [2]
+    after = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "blocks").iterdir()}
+    assert {k: v for k, v in after.items() if k in first and k.startswith(("block00000", "block00001"))} == \
+        {k: v for k, v in first.items() if k.startswith(("block00000", "block00001"))}
+    back = _block_buffer(1000)
+    ckpt.restore({"rb": ReplayBufferState(back, directory=tmp_path / "blocks", block_rows=100)})
+    assert len(back) == 280
+    torch.testing.assert_close(back.storage[:280]["obs"], rb.storage[:280]["obs"])
+    assert back._writer.state_dict() == rb._writer.state_dict()
+
+
+def test_block_checkpoints_follow_a_wrapped_buffer(tmp_path):
+    from torchrl_ndi.training import ReplayBufferState
+
+    rb = _block_buffer(300)
+    rb.extend(_rows(300))
+    state = ReplayBufferState(rb, directory=tmp_path / "blocks", block_rows=100)
+    state.state_dict()
+    rb.extend(_rows(120, offset=1000))  # overwrites rows 0-119: blocks 0 and 1 change, block 2 does not
+    assert state.state_dict()["written"] == [0, 1]
+    back = _block_buffer(300)
+    ReplayBufferState(back, directory=tmp_path / "blocks", block_rows=100).load_state_dict(state.state_dict())
+    torch.testing.assert_close(back.storage[:300]["obs"], rb.storage[:300]["obs"])
+    rb.extend(_rows(5, offset=2000)); back.extend(_rows(5, offset=2000))  # the cursor goes on from the same place
+    torch.testing.assert_close(back.storage[:300]["obs"], rb.storage[:300]["obs"])
+
+
+def test_a_save_killed_before_the_checkpoint_keeps_the_previous_one_whole(tmp_path):
+    """Blocks are written under new names: the last checkpoint's files survive a save that never finished."""
+    from torchrl_ndi.training import ReplayBufferState
+
+    rb = _block_buffer(1000)
+    rb.extend(_rows(150))
+    ckpt = Checkpointer(tmp_path / "ckpt.pt")
+    ckpt.save({"rb": ReplayBufferState(rb, directory=tmp_path / "blocks", block_rows=100)})
+    # a later process: restores, changes the data, writes its blocks, and is killed before checkpoint.pt
+    state = ReplayBufferState(_block_buffer(1000), directory=tmp_path / "blocks", block_rows=100)
+    ckpt.restore({"rb": state})
+    state.replay_buffer.extend(_rows(100, offset=500))
+    state.state_dict()  # blocks written, checkpoint.pt not replaced
+    back = _block_buffer(1000)
+    ckpt.restore({"rb": ReplayBufferState(back, directory=tmp_path / "blocks", block_rows=100)})
+    assert len(back) == 150
+    torch.testing.assert_close(back.storage[:150]["obs"], rb.storage[:150]["obs"])
+    # and the unfinished save's files are gone once the old checkpoint is restored
+    assert len(list((tmp_path / "blocks").glob("block*.pt"))) == 2
+
+
+def test_a_missing_block_is_named(tmp_path):
+    from torchrl_ndi.training import ReplayBufferState
+
+    rb = _block_buffer(1000)
+    rb.extend(_rows(150))
+    ckpt = Checkpointer(tmp_path / "ckpt.pt")
+    ckpt.save({"rb": ReplayBufferState(rb, directory=tmp_path / "blocks", block_rows=100)})
+    next((tmp_path / "blocks").glob("block00001*.pt")).unlink()
+    with pytest.raises(ValueError, match=r"^The replay-buffer block .*block00001.* is missing"):
+        ckpt.restore({"rb": ReplayBufferState(_block_buffer(1000), directory=tmp_path / "blocks", block_rows=100)})
+
+
 def test_light_copy_without_replay_buffer_restores_the_rest(tmp_path):
     net = torch.nn.Linear(2, 2)
     ckpt = Checkpointer(tmp_path / "full.pt")

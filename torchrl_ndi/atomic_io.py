@@ -13,7 +13,7 @@ from typing import Any
 
 import torch
 
-__all__ = ["atomic_torch_save", "atomic_write_text", "remove_stale_temporaries"]
+__all__ = ["atomic_torch_save", "atomic_write_text", "remove_stale_temporaries", "remove_stale_temporaries_in"]
 
 
 def _pid_alive(pid: int) -> bool:
@@ -38,6 +38,20 @@ def remove_stale_temporaries(path: str | os.PathLike) -> int:
         if parts and parts[0].isdigit() and int(parts[0]) != os.getpid() and not _pid_alive(int(parts[0])):
             tmp.unlink(missing_ok=True)
             removed += 1
+    return removed
+
+
+def remove_stale_temporaries_in(directory: str | os.PathLike) -> int:
+    """:func:`remove_stale_temporaries` for every file of ``directory`` (files written under new
+    names each time, like replay-buffer blocks). Returns the number removed."""
+    removed = 0
+    for tmp in Path(directory).glob(".*.tmp"):
+        parts = tmp.name[:-len(".tmp")].split(".")  # "", name..., pid, mkstemp's random part (no dots)
+        if len(parts) >= 3 and parts[-2].isdigit():
+            pid = int(parts[-2])
+            if pid != os.getpid() and not _pid_alive(pid):
+                tmp.unlink(missing_ok=True)
+                removed += 1
     return removed
 
 

@@ -8,9 +8,9 @@ from typing import Any, Protocol
 
 import torch
 
-from torchrl_ndi.atomic_io import atomic_torch_save
+from torchrl_ndi.atomic_io import atomic_torch_save, remove_stale_temporaries_in
 
-__all__ = ["Checkpointer", "ReplayBufferState"]
+__all__ = ["Checkpointer", "CheckpointDataError", "ReplayBufferState"]
 
 logger = logging.getLogger(__name__)
 
@@ -20,6 +20,10 @@ def _summary(err: BaseException) -> str:
     lines = [line.strip() for line in str(err).splitlines() if line.strip()]
     text = " ".join(lines[:2]) or type(err).__name__
     return text.split(". ")[0][:200]
+
+
+class CheckpointDataError(ValueError):
+    """A file that a checkpoint refers to (a replay-buffer block) is missing or does not match it."""
 
 
 class _Stateful(Protocol):
@@ -32,22 +36,81 @@ class ReplayBufferState:
     """Checkpoints the *filled* part of a replay buffer (not its whole pre-allocated capacity).
 
     ``ReplayBuffer.state_dict()`` of a :class:`~torchrl.data.LazyTensorStorage` holds the
-    full capacity (a 1M-transition buffer is saved whole after 1k steps); this adapter
-    saves the stored rows and the writer's cursor only, so checkpoints grow with the data.
+    full capacity (a 1M-transition buffer is saved whole after 1k steps); this adapter saves
+    the stored rows and the writer's cursor only, so checkpoints grow with the data.
+
+    Two layouts:
+
+    * ``directory=None``: the rows go into the checkpoint file itself (a copy of the filled
+      part is made at each save, and the whole of it is rewritten each time).
+    * ``directory``: the rows go into block files of ``block_rows`` rows in that folder, and a
+      save rewrites only the blocks whose content changed since the previous save (a float64
+      sum of each entry of the block tells), so an unchanged block is never written twice and
+      the extra memory of a save is one block, not the buffer. The checkpoint holds the list of
+      block files; a block is written under a new name, never over a file that the last
+      checkpoint lists, so a run killed during a save keeps a consistent previous checkpoint.
+      Files that neither the last nor the new checkpoint lists are deleted.
 
     Args:
         replay_buffer: a replay buffer with a tensor storage and a round-robin writer.
+
+    Keyword Args:
+        directory: where the block files go (``None``: inside the checkpoint).
+        block_rows: rows per block file. Default 65536 (about 8-13 MB on Hopper).
+
+    Examples:
+        >>> import tempfile, torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl.data import LazyTensorStorage, ReplayBuffer
+        >>> from torchrl_ndi.training import ReplayBufferState
+        >>> rb = ReplayBuffer(storage=LazyTensorStorage(1000))
+        >>> _ = rb.extend(TensorDict({"x": torch.arange(300.0)}, batch_size=[300]))
+        >>> state = ReplayBufferState(rb, directory=tempfile.mkdtemp(), block_rows=128)
+        >>> listing = state.state_dict()
+        >>> [block["rows"] for block in listing["blocks"]]
+        [128, 128, 44]
+        >>> _ = rb.extend(TensorDict({"x": torch.arange(10.0)}, batch_size=[10]))
+        >>> sorted(state.state_dict()["written"])  # only the last block changed
+        [2]
     """
 
-    def __init__(self, replay_buffer) -> None:
+    def __init__(self, replay_buffer, *, directory: str | os.PathLike | None = None, block_rows: int = 65536) -> None:
+        if block_rows < 1:
+            raise ValueError(f"block_rows must be >= 1, got {block_rows}.")
         self.replay_buffer = replay_buffer
+        self.directory = None if directory is None else Path(directory)
+        self.block_rows = int(block_rows)
+        self._committed: list[dict] = []  # the block listing of the last checkpoint (saved or restored)
+        self._save_id = 0
 
     def state_dict(self) -> dict:
         rb = self.replay_buffer
         n = len(rb)
-        # clone: the rows are views of the pre-allocated storage, which torch.save would write whole
-        rows = rb.storage[:n].clone().to_dict() if n else {}
-        return {"rows": rows, "size": n, "writer": rb._writer.state_dict()}
+        if self.directory is None:
+            # clone: the rows are views of the pre-allocated storage, which torch.save would write whole
+            rows = rb.storage[:n].clone().to_dict() if n else {}
+            return {"rows": rows, "size": n, "writer": rb._writer.state_dict()}
+        self.directory.mkdir(parents=True, exist_ok=True)
+        self._save_id += 1
+        previous = {block["index"]: block for block in self._committed}
+        blocks, written = [], []
+        for index, start in enumerate(range(0, n, self.block_rows)):
+            view = rb.storage[start:min(start + self.block_rows, n)]
+            fingerprint = _fingerprint(view)
+            old = previous.get(index)
+            if old is not None and old["rows"] == view.shape[0] and old["fingerprint"] == fingerprint \
+                    and (self.directory / old["file"]).exists():
+                blocks.append(old)
+                continue
+            name = f"block{index:05d}_{self._save_id:06d}.pt"
+            atomic_torch_save(view.to("cpu").clone().to_dict(), self.directory / name)
+            blocks.append({"index": index, "file": name, "rows": int(view.shape[0]), "fingerprint": fingerprint})
+            written.append(index)
+        keep = {block["file"] for block in blocks} | {block["file"] for block in self._committed}
+        self._remove_unlisted(keep)
+        self._committed = blocks
+        return {"blocks": blocks, "size": n, "writer": rb._writer.state_dict(), "save_id": self._save_id,
+                "written": written}
 
     def load_state_dict(self, state_dict: dict) -> None:
         from tensordict import TensorDict
@@ -55,9 +118,38 @@ class ReplayBufferState:
         rb = self.replay_buffer
         rb.empty()
         n = int(state_dict["size"])
-        if n:
-            rb.extend(TensorDict(state_dict["rows"], batch_size=[n]))
+        if "rows" in state_dict:  # saved inside the checkpoint
+            if n:
+                rb.extend(TensorDict(state_dict["rows"], batch_size=[n]))
+        else:
+            if self.directory is None:
+                raise CheckpointDataError("This checkpoint keeps its replay buffer in block files: give ReplayBufferState "
+                                 "the directory they were written to.")
+            for block in state_dict["blocks"]:
+                path = self.directory / block["file"]
+                if not path.exists():
+                    raise CheckpointDataError(f"The replay-buffer block {path} that the checkpoint lists is missing; restore "
+                                     "it, or delete the checkpoint to restart the run from scratch.")
+                rows = torch.load(path, map_location="cpu", weights_only=True)
+                rb.extend(TensorDict(rows, batch_size=[block["rows"]]))
+            if len(rb) != n:
+                raise CheckpointDataError(f"The replay-buffer blocks in {self.directory} hold {len(rb)} rows, the checkpoint "
+                                 f"says {n}.")
+            self._committed = list(state_dict["blocks"])
+            self._save_id = int(state_dict.get("save_id", 0))
+            self._remove_unlisted({block["file"] for block in self._committed})
         rb._writer.load_state_dict(state_dict["writer"])
+
+    def _remove_unlisted(self, keep: set[str]) -> None:
+        for path in self.directory.glob("block*.pt"):
+            if path.name not in keep:
+                path.unlink(missing_ok=True)
+        remove_stale_temporaries_in(self.directory)  # blocks of a writer killed mid-write
+
+
+def _fingerprint(view) -> list[float]:
+    """A float64 sum of every entry of a block of rows (in key order): what changes when a row does."""
+    return [float(t.sum(dtype=torch.float64)) for _, t in sorted(view.items(True, True), key=lambda kv: str(kv[0]))]
 
 
 class Checkpointer:
@@ -151,6 +243,8 @@ class Checkpointer:
             lrs = [group["lr"] for group in obj.param_groups] if isinstance(obj, torch.optim.Optimizer) else None
             try:
                 obj.load_state_dict(payload["objects"][name])
+            except CheckpointDataError:
+                raise
             except (RuntimeError, ValueError, KeyError) as err:
                 raise ValueError(
                     f"The checkpoint {self.path} does not fit this run's {name!r} ({_summary(err)}): a setting that shapes "
