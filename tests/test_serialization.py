@@ -160,3 +160,19 @@ def test_light_copy_without_replay_buffer_restores_the_rest(tmp_path):
     assert torch.equal(buffer.weight, before)  # absent: left as it was
     with pytest.raises(KeyError, match="replay_buffer"):
         light.restore({"net": other, "replay_buffer": buffer})
+
+
+def test_one_standardizer_everywhere_and_files_saved_before_it_still_load():
+    """Issue 18, item 2: density, MI critic and state-action MLP each compose the one Standardizer."""
+    from torchrl_ndi.agents import StateActionMLP
+    from torchrl_ndi.density import MADE
+    from torchrl_ndi.nn import Standardizer
+    from torchrl_ndi.transforms import GaussianKernelCritic
+
+    for module in (MADE(3, 1, hidden_sizes=(8,)), GaussianKernelCritic(3),
+                   StateActionMLP(3, 1, out_features=1, hidden_sizes=(8,))):
+        assert isinstance(module.standardizer, Standardizer)
+        legacy = {k.replace("standardizer.", ""): v for k, v in module.state_dict().items()}
+        legacy["loc"] = torch.full_like(legacy["loc"], 2.0)  # as written by the older layout
+        module.load_state_dict(legacy)
+        assert torch.equal(module.loc, torch.full_like(module.loc, 2.0))

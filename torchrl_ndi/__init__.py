@@ -9,7 +9,7 @@ import importlib
 
 __version__ = "0.1.0"
 
-_SUBPACKAGES = ("agents", "data", "density", "envs", "experts", "metrics", "objectives", "sweeps", "training",
+_SUBPACKAGES = ("agents", "data", "density", "envs", "experts", "metrics", "nn", "objectives", "sweeps", "training",
                 "transforms")
 __all__ = ["__version__", *_SUBPACKAGES]
 

@@ -8,7 +8,7 @@ from torchrl.data import TensorSpec
 from torchrl.modules import MLP, OneHotCategorical, ProbabilisticActor
 from torchrl.objectives import DiscreteSACLoss, SoftUpdate
 
-from torchrl_ndi.agents.standardizer import Standardizer
+from torchrl_ndi.nn import Standardizer
 
 __all__ = ["make_discrete_sac_actor", "make_discrete_sac_qvalue", "make_discrete_sac_loss"]
 

@@ -10,7 +10,7 @@ from torchrl.modules import MLP, ProbabilisticActor, TanhNormal, ValueOperator
 from torchrl.objectives import SACLoss, SoftUpdate
 
 from torchrl_ndi.agents.matmul_dtype import parse_matmul_dtype
-from torchrl_ndi.agents.standardizer import Standardizer
+from torchrl_ndi.nn import Standardizer
 
 __all__ = ["make_sac_actor", "make_sac_qvalue", "make_sac_loss"]
 

@@ -6,6 +6,7 @@ from torch import nn
 
 from torchrl_ndi.agents.matmul_dtype import MatmulDtypeChoice
 from torchrl_ndi.density.base import check_hidden_sizes
+from torchrl_ndi.nn import Standardizer, legacy_standardizer_keys
 
 __all__ = ["StateActionMLP"]
 
@@ -68,8 +69,18 @@ class StateActionMLP(nn.Module):
             prev = h
         layers.append(nn.Linear(prev, self.out_features, bias=output_bias))
         self.net = nn.Sequential(*layers)
-        self.register_buffer("loc", torch.zeros(self.observation_dim + self.action_dim))
-        self.register_buffer("scale", torch.ones(self.observation_dim + self.action_dim))
+        self.standardizer = Standardizer.identity(self.observation_dim + self.action_dim)
+        legacy_standardizer_keys(self)
+
+    @property
+    def loc(self) -> torch.Tensor:
+        """The standardisation's mean (of :attr:`standardizer`)."""
+        return self.standardizer.loc
+
+    @property
+    def scale(self) -> torch.Tensor:
+        """The standardisation's std (of :attr:`standardizer`)."""
+        return self.standardizer.scale
 
     @torch.no_grad()
     def fit_standardization(
@@ -81,12 +92,8 @@ class StateActionMLP(nn.Module):
         ``standardize_action=False`` leaves the (already bounded) actions as they are, as
         ValueDICE's public code does.
         """
-        x = self._concat(observation, action)
-        loc, scale = x.mean(0), x.std(0).clamp_min(min_scale)
-        if not standardize_action:
-            loc[self.observation_dim:], scale[self.observation_dim:] = 0.0, 1.0
-        self.loc.copy_(loc)
-        self.scale.copy_(scale)
+        self.standardizer.fit_(self._concat(observation, action), min_scale=min_scale,
+                               keep=None if standardize_action else slice(self.observation_dim, None))
 
     def _concat(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         if observation.shape[-1] != self.observation_dim or action.shape[-1] != self.action_dim:
@@ -102,7 +109,7 @@ class StateActionMLP(nn.Module):
         return self._matmul_dtype.on(self.loc.device)
 
     def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
-        x = (self._concat(observation, action) - self.loc) / self.scale
+        x = self.standardizer(self._concat(observation, action))
         dtype = self.matmul_dtype
         if dtype == torch.float32:
             return self.net(x)

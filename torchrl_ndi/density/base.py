@@ -13,6 +13,8 @@ import math
 import torch
 from torch import nn
 
+from torchrl_ndi.nn import Standardizer, legacy_standardizer_keys
+
 __all__ = ["DensityModel"]
 
 
@@ -48,8 +50,18 @@ class DensityModel(nn.Module):
         self.observation_dim = int(observation_dim)
         self.action_dim = int(action_dim)
         dim = self.observation_dim + self.action_dim
-        self.register_buffer("loc", torch.zeros(dim))
-        self.register_buffer("scale", torch.ones(dim))
+        self.standardizer = Standardizer.identity(dim)
+        legacy_standardizer_keys(self)
+
+    @property
+    def loc(self) -> torch.Tensor:
+        """The standardisation's mean (of :attr:`standardizer`)."""
+        return self.standardizer.loc
+
+    @property
+    def scale(self) -> torch.Tensor:
+        """The standardisation's std (of :attr:`standardizer`)."""
+        return self.standardizer.scale
 
     @property
     def input_dim(self) -> int:
@@ -81,13 +93,7 @@ class DensityModel(nn.Module):
                 (a std of 0) does not make the density infinite. Standardised values
                 of such a feature are ``(x - mean) / min_scale``.
         """
-        x = self._concat(observation, action)
-        if x.shape[0] < 2:
-            raise ValueError(
-                f"Standardisation needs at least 2 state-action pairs, got {x.shape[0]}."
-            )
-        self.loc.copy_(x.mean(0))
-        self.scale.copy_(x.std(0).clamp_min(min_scale))
+        self.standardizer.fit_(self._concat(observation, action), min_scale=min_scale)
 
     def _concat(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         if not isinstance(observation, torch.Tensor) or not isinstance(action, torch.Tensor):
@@ -121,8 +127,7 @@ class DensityModel(nn.Module):
 
     def standardize(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """Returns ``(cat(observation, action) - loc) / scale``."""
-        x = self._concat(observation, action)
-        return (x - self.loc) / self.scale
+        return self.standardizer(self._concat(observation, action))
 
     def log_prob_standardized(self, z: torch.Tensor) -> torch.Tensor:
         """Log-density of standardised inputs ``z`` (shape ``[..., input_dim]``) -> ``[...]``."""
@@ -139,7 +144,7 @@ class DensityModel(nn.Module):
             A tensor of shape ``[...]``.
         """
         z = self.standardize(observation, action)
-        return self.log_prob_standardized(z) - self.scale.log().sum()
+        return self.log_prob_standardized(z) - self.standardizer.log_scale_sum()
 
     def forward(self, observation: torch.Tensor, action: torch.Tensor) -> torch.Tensor:
         """Same as :meth:`log_prob`."""

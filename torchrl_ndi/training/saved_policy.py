@@ -9,7 +9,7 @@ from omegaconf import OmegaConf
 from torchrl.modules import ProbabilisticActor
 
 from torchrl_ndi.agents.sac import make_sac_actor
-from torchrl_ndi.agents.standardizer import Standardizer
+from torchrl_ndi.nn import Standardizer
 from torchrl_ndi.envs.factory import make_env
 
 __all__ = ["load_policy", "POLICY_FILES"]

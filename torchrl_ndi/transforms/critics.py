@@ -4,6 +4,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from torchrl_ndi.nn import Standardizer, legacy_standardizer_keys
+
 __all__ = ["MICritic", "GaussianKernelCritic", "LearnedCritic"]
 
 
@@ -24,18 +26,24 @@ class MICritic(nn.Module):
         if state_dim < 1:
             raise ValueError(f"state_dim must be >= 1, got {state_dim}.")
         self.state_dim = int(state_dim)
-        self.register_buffer("loc", torch.zeros(state_dim))
-        self.register_buffer("scale", torch.ones(state_dim))
+        self.standardizer = Standardizer.identity(state_dim)
+        legacy_standardizer_keys(self)
+
+    @property
+    def loc(self) -> torch.Tensor:
+        """The standardisation's mean (of :attr:`standardizer`)."""
+        return self.standardizer.loc
+
+    @property
+    def scale(self) -> torch.Tensor:
+        """The standardisation's std (of :attr:`standardizer`)."""
+        return self.standardizer.scale
 
     @torch.no_grad()
     def fit_standardization(self, states: torch.Tensor, *, min_scale: float = 1e-3) -> None:
         """Sets the standardisation to the mean and std of ``states`` (e.g. the expert's)."""
         self.check_states(states)
-        if states.reshape(-1, self.state_dim).shape[0] < 2:
-            raise ValueError("Standardisation needs at least 2 states.")
-        flat = states.reshape(-1, self.state_dim)
-        self.loc.copy_(flat.mean(0))
-        self.scale.copy_(flat.std(0).clamp_min(min_scale))
+        self.standardizer.fit_(states.reshape(-1, self.state_dim), min_scale=min_scale)
 
     def check_states(self, states: torch.Tensor) -> None:
         """Raises a ``ValueError`` unless ``states`` end in the critic's ``state_dim``."""
@@ -47,7 +55,7 @@ class MICritic(nn.Module):
 
     def standardize(self, states: torch.Tensor) -> torch.Tensor:
         self.check_states(states)
-        return (states - self.loc) / self.scale
+        return self.standardizer(states)
 
     def pairwise_standardized(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         """``F[..., j, i] = f(x_j, y_i)`` for standardised ``x: [..., B, D]``, ``y: [..., C, D]``."""
