@@ -110,7 +110,8 @@ def test_block_checkpoints_follow_a_wrapped_buffer(tmp_path):
     back = _block_buffer(300)
     ReplayBufferState(back, directory=tmp_path / "blocks", block_rows=100).load_state_dict(state.state_dict())
     torch.testing.assert_close(back.storage[:300]["obs"], rb.storage[:300]["obs"])
-    rb.extend(_rows(5, offset=2000)); back.extend(_rows(5, offset=2000))  # the cursor goes on from the same place
+    rb.extend(_rows(5, offset=2000))  # the cursor goes on from the same place
+    back.extend(_rows(5, offset=2000))
     torch.testing.assert_close(back.storage[:300]["obs"], rb.storage[:300]["obs"])
 
 
