@@ -119,8 +119,8 @@ class MIReward(RewardTermTransform):
 
     where ``s~_t, s~_{t+1}`` are drawn from the imitator's own state marginals: by default
     (:class:`MIMarginals` ``RECENT``) a FIFO memory of the last ``memory_size`` transitions,
-    filled when a replay buffer's ``extend`` writes them (this transform's ``inv``, which a
-    replay buffer calls on write) or when an env steps; ``BATCH`` uses the other transitions
+    filled when a replay buffer's ``extend`` writes them (:meth:`on_write`, which ``extend``
+    reaches through the transform's ``inv``) or when an env steps; ``BATCH`` uses the other transitions
     of the sampled batch instead. States are measured in the marginals' own units
     (:class:`MIStandardization`), which keeps ``r_f`` of order one: with the fixed critic,
     ``r_f <= gamma`` always, and ``lambda_f = 0.005`` stays a small regulariser beside the
@@ -244,17 +244,18 @@ class MIReward(RewardTermTransform):
         marginals = self._memory_marginals(sampled=True) if self.marginals is MIMarginals.RECENT else {}
         return self._term(states, next_states, **marginals)
 
-    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
-        # ReplayBuffer.extend: the transitions being written are the current policy's newest
-        # ones, so they become the marginals' memory. (On an env, ``inv`` sees an action
-        # input without "next": nothing to remember.)
-        next_tensordict = tensordict.get("next", None)
+    def on_write(self, transitions: TensorDictBase) -> TensorDictBase:
+        """The write-time hook (see :meth:`RewardTermTransform.on_write
+        <torchrl_ndi.transforms.RewardTermTransform.on_write>`): the transitions being written
+        are the current policy's newest ones, so they become the marginals' memory
+        (``MIMarginals.RECENT``)."""
+        next_tensordict = transitions.get("next", None)
         if self.marginals is MIMarginals.RECENT and next_tensordict is not None and self.lambda_f > 0:
-            states = tensordict.get(self.observation_key, None)
+            states = transitions.get(self.observation_key, None)
             next_states = next_tensordict.get(self.observation_key, None)
             if states is not None and next_states is not None:
                 self._remember(states.reshape(-1, states.shape[-1]), next_states.reshape(-1, states.shape[-1]))
-        return tensordict
+        return transitions
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         """Env path: marginals from the FIFO memory of recent transitions."""

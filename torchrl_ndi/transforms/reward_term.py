@@ -76,11 +76,12 @@ class RewardTermTransform(Transform):
     frozen density or predictor, not a batch statistic and not a model still in training) can
     be computed once, when the transition is written to a replay buffer, instead of each time
     it is sampled: give it a ``cache_key``. ``ReplayBuffer.extend`` calls the buffer
-    transform's ``inv``, which stores the term at ``cache_key`` beside the raw transition (the
+    transform's ``inv``, whose :meth:`on_write` stores the term at ``cache_key`` beside the raw transition (the
     env's reward is left as it is); at sample time the stored term is written to the reward
     key instead of being recomputed. Rows without it (written before the transform was
     attached, restored from an older checkpoint, or by another buffer) carry no
-    :attr:`cache_flag_key` and are computed as usual. With batch 256 and one update per env step, each stored transition
+    :attr:`cache_flag_key` and are computed as usual. The write-time work is :meth:`on_write` (TorchRL's ``extend`` reaches it through
+    ``inv``). With batch 256 and one update per env step, each stored transition
     is sampled about 256 times over a run, so this divides the term's cost by about that.
 
     Args:
@@ -158,17 +159,28 @@ class RewardTermTransform(Transform):
             term[missing] = self.term(rows, rows.get("next")).to(term.dtype)
         return term
 
-    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
-        # ReplayBuffer.extend: store the term of a frozen, per-transition reward once, with the
-        # flag that says it is there. (On an env, ``inv`` sees the action input of a step,
-        # without "next": nothing to do.)
+    def on_write(self, transitions: TensorDictBase) -> TensorDictBase:
+        """The write-time hook: what happens when ``transitions`` enter a replay buffer.
+
+        TorchRL's ``ReplayBuffer.extend`` passes the data it writes through its transform's
+        ``inv`` (the write-side path of a buffer transform; :meth:`_inv_call` only forwards
+        here), so this is where a term that is cached (``cache_key``) is computed, once, and
+        stored beside the raw transition with the flag that says it is there. Terms without a
+        cache do nothing; :class:`~torchrl_ndi.transforms.MIReward` records the transitions as
+        the current policy's marginals. Rows without ``"next"`` (on an env, ``inv`` sees the
+        action input of a step) are left alone.
+        """
         if self.cache_key is not None:
-            next_tensordict = tensordict.get("next", None)
+            next_tensordict = transitions.get("next", None)
             if next_tensordict is not None:
-                term = self.term(tensordict, next_tensordict)
-                tensordict.set(self.cache_key, term)
-                tensordict.set(self.cache_flag_key, torch.ones(term.shape[:-1], dtype=torch.bool, device=term.device))
-        return tensordict
+                term = self.term(transitions, next_tensordict)
+                transitions.set(self.cache_key, term)
+                transitions.set(self.cache_flag_key, torch.ones(term.shape[:-1], dtype=torch.bool, device=term.device))
+        return transitions
+
+    def _inv_call(self, tensordict: TensorDictBase) -> TensorDictBase:
+        # ReplayBuffer.extend -> transform.inv -> here: the write-time hook, in plain sight as on_write
+        return self.on_write(tensordict)
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         self._write(next_tensordict, self.term(tensordict, next_tensordict))
