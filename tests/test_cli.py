@@ -51,7 +51,7 @@ def test_load_policy_errors_name_the_problem(tmp_path, bc_run):
         load_policy(bc_run, which="latest")
 
 
-def test_train_refuses_a_bad_setting_in_one_line():
-    out = subprocess.run([sys.executable, "-m", "torchrl_ndi", "train", "bc", "bc.epochs=-1"],
-                         capture_output=True, text=True, timeout=300)
+def test_train_refuses_a_bad_setting_in_one_line(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "torchrl_ndi", "train", "bc", "bc.epochs=-1",
+                          f"logger.log_dir={tmp_path}"], capture_output=True, text=True, timeout=300)
     assert out.returncode == 2 and out.stderr.strip().endswith("bc.epochs=-1: must be an integer > 0 (got -1)")

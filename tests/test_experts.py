@@ -5,17 +5,19 @@ from pathlib import Path
 import pytest
 import torch
 
+from torchrl.envs.utils import ExplorationType
+
 from torchrl_ndi.agents import make_sac_actor
+from torchrl_ndi.data import collect_demonstrations
 from torchrl_ndi.envs import POINT_REACH_ID, make_env
 from torchrl_ndi.experts import (
     ExpertManifest,
     available_experts,
     expert_directory,
     export_expert,
-    load_expert_demonstrations,
+    load_shipped_demonstrations,
     load_expert_policy,
     record_filtered_trajectories,
-    record_trajectories,
 )
 from torchrl_ndi.training import evaluate_policy
 
@@ -39,7 +41,7 @@ def exported(tmp_path):
     """An untrained actor exported with 6 trajectories, 2 of them shipped, the rest generated."""
     env = make_env(POINT_REACH_ID)
     actor = make_sac_actor(env.observation_spec["observation"], env.action_spec, hidden_sizes=(16,))
-    demos = record_trajectories(env, actor, indices=range(6), demo_seed=100, max_steps=20, exploration="deterministic")
+    demos = collect_demonstrations(env, actor, indices=range(6), seed=100, seed_each=True, max_steps=20)
     returns = torch.stack([demos["next", "reward"][demos["trajectory"] == i].sum() for i in range(6)])
     manifest = _manifest(expert_return_mean=returns.mean().item(), expert_return_std=returns.std().item(),
                          shipped_trajectories=2)
@@ -55,21 +57,21 @@ def test_round_trip_policy_and_demonstrations(exported, tmp_path):
     for name, value in actor.state_dict().items():
         torch.testing.assert_close(loaded.state_dict()[name], value)
     # 2 trajectories shipped + 4 generated on demand, identical to the original recording
-    all6 = load_expert_demonstrations(POINT_REACH_ID, num_trajectories=6, seed=0, root=root, cache_dir=tmp_path / "c")
+    all6 = load_shipped_demonstrations(POINT_REACH_ID, num_trajectories=6, seed=0, root=root, cache_dir=tmp_path / "c")
     assert torch.unique(all6["trajectory"]).tolist() == list(range(6))
     order = torch.argsort(all6["trajectory"], stable=True)
     torch.testing.assert_close(all6["observation"][order], demos["observation"])
     assert all6["observation"].dtype == torch.float32 and all6["action"].shape[-1] == 2
     assert list((tmp_path / "c").rglob("generated-*.pt"))  # cached for next time
-    a = load_expert_demonstrations(POINT_REACH_ID, num_trajectories=3, seed=4, root=root, cache_dir=tmp_path / "c")
-    b = load_expert_demonstrations(POINT_REACH_ID, num_trajectories=3, seed=4, root=root, cache_dir=tmp_path / "c")
+    a = load_shipped_demonstrations(POINT_REACH_ID, num_trajectories=3, seed=4, root=root, cache_dir=tmp_path / "c")
+    b = load_shipped_demonstrations(POINT_REACH_ID, num_trajectories=3, seed=4, root=root, cache_dir=tmp_path / "c")
     assert torch.equal(a["observation"], b["observation"])
     # a corrupted cache (one tensor edited) is noticed by its checksum and generated again
     (cache,) = (tmp_path / "c").rglob("generated-*.pt")
     payload = torch.load(cache, weights_only=True)
     payload["tensors"]["observation"][0, 0] = -1.5e38
     torch.save(payload, cache)
-    again = load_expert_demonstrations(POINT_REACH_ID, num_trajectories=6, seed=0, root=root, cache_dir=tmp_path / "c")
+    again = load_shipped_demonstrations(POINT_REACH_ID, num_trajectories=6, seed=0, root=root, cache_dir=tmp_path / "c")
     torch.testing.assert_close(again["observation"], all6["observation"])
 
 
@@ -80,7 +82,7 @@ def test_checksum_mismatch_and_truncation_are_reported(exported):
     raw = demos_file.read_bytes()
     demos_file.write_bytes(raw[: len(raw) // 2])
     with pytest.raises(ValueError, match="Checksum mismatch for .*demos.pt"):
-        load_expert_demonstrations(POINT_REACH_ID, num_trajectories=1, seed=0, root=root)
+        load_shipped_demonstrations(POINT_REACH_ID, num_trajectories=1, seed=0, root=root)
     (folder / "policy.pt").unlink()
     with pytest.raises(FileNotFoundError, match="policy.pt"):
         load_expert_policy(POINT_REACH_ID, root=root)
@@ -104,12 +106,12 @@ def test_wrong_env_and_shape_mismatch(exported, tmp_path):
 def test_generated_demonstrations_must_match_the_manifest(tmp_path):
     env = make_env(POINT_REACH_ID)
     actor = make_sac_actor(env.observation_spec["observation"], env.action_spec, hidden_sizes=(16,))
-    demos = record_trajectories(env, actor, indices=range(3), demo_seed=100, max_steps=20, exploration="deterministic")
+    demos = collect_demonstrations(env, actor, indices=range(3), seed=100, seed_each=True, max_steps=20)
     # a manifest claiming a far better expert than this policy: generation must refuse
     manifest = _manifest(expert_return_mean=1000.0, expert_return_std=1.0, num_trajectories=3, shipped_trajectories=1)
     export_expert(manifest, actor, demos, expert_directory(POINT_REACH_ID, root=tmp_path))
     with pytest.raises(ValueError, match="does not reproduce the expert"):
-        load_expert_demonstrations(POINT_REACH_ID, num_trajectories=3, seed=0, root=tmp_path, cache_dir=tmp_path / "c")
+        load_shipped_demonstrations(POINT_REACH_ID, num_trajectories=3, seed=0, root=tmp_path, cache_dir=tmp_path / "c")
 
 
 @pytest.mark.skipif(not (FIXTURES / "torchrl_ndi--PointReach-v0").is_dir(), reason="fixture expert not built")
@@ -121,7 +123,7 @@ def test_shipped_fixture_expert_is_far_above_random():
     random = evaluate_policy(env, lambda td: td.set("action", env.action_spec.rand()), num_episodes=20, max_steps=50)
     assert expert.returns.min() > random.returns.max()
     assert expert.mean_return == pytest.approx(manifest.expert_return_mean, abs=4 * manifest.expert_return_std + 1.0)
-    demos = load_expert_demonstrations(POINT_REACH_ID, num_trajectories=4, seed=0, root=FIXTURES)
+    demos = load_shipped_demonstrations(POINT_REACH_ID, num_trajectories=4, seed=0, root=FIXTURES)
     assert torch.unique(demos["trajectory"]).numel() == 4
 
 
@@ -136,8 +138,8 @@ def test_shipped_mujoco_expert_and_demonstrations(env_id):
     obs_dim, act_dim = SHIPPED[env_id]
     manifest = ExpertManifest.read(expert_directory(env_id))
     assert manifest.num_trajectories >= 25 and manifest.evaluation_episodes >= 10
-    demos = load_expert_demonstrations(env_id, num_trajectories=2, seed=3)  # checksums verified
-    again = load_expert_demonstrations(env_id, num_trajectories=2, seed=3)
+    demos = load_shipped_demonstrations(env_id, num_trajectories=2, seed=3)  # checksums verified
+    again = load_shipped_demonstrations(env_id, num_trajectories=2, seed=3)
     assert torch.equal(demos["observation"], again["observation"])  # sub-sampling by seed repeats
     assert demos.shape == (2000,) and demos["observation"].shape[-1] == obs_dim and demos["action"].shape[-1] == act_dim
     assert demos["observation"].dtype == torch.float32 and demos["next", "terminated"].dtype == torch.bool
@@ -159,7 +161,8 @@ def test_full_length_filter_keeps_and_regenerates_the_listed_seeds(tmp_path):
     torch.manual_seed(0)
     actor = make_sac_actor(env.observation_spec["observation"], env.action_spec, hidden_sizes=(16,))
     kw = dict(demo_seed=100, max_steps=20, exploration="random")
-    every = record_trajectories(env, actor, indices=range(12), **kw)
+    every = collect_demonstrations(env, actor, indices=range(12), seed=100, seed_each=True, max_steps=20,
+                                   exploration_type=ExplorationType.RANDOM)
     lengths = [int((every["trajectory"] == i).sum()) for i in range(12)]
     full = [i for i, n in enumerate(lengths) if n == 20]
     assert 3 <= len(full) < 12  # the fixture is meaningful: some episodes end early, some do not
@@ -179,7 +182,7 @@ def test_full_length_filter_keeps_and_regenerates_the_listed_seeds(tmp_path):
                          demo_filter="full_length",
                          expert_return_mean=returns.mean().item(), expert_return_std=returns.std().item())
     export_expert(manifest, actor, demos, expert_directory("Hopper-v5", root=tmp_path))
-    loaded = load_expert_demonstrations("Hopper-v5", num_trajectories=3, seed=0, root=tmp_path,
+    loaded = load_shipped_demonstrations("Hopper-v5", num_trajectories=3, seed=0, root=tmp_path,
                                         cache_dir=tmp_path / "cache")
     assert sorted(torch.unique(loaded["trajectory"]).tolist()) == indices  # 1 shipped, 2 regenerated
     for i in indices:
@@ -192,7 +195,7 @@ def test_full_length_filter_keeps_and_regenerates_the_listed_seeds(tmp_path):
                             demo_exploration="random", num_trajectories=3, shipped_trajectories=1,
                             expert_return_mean=returns.mean().item(), expert_return_std=returns.std().item()),
                   actor, first3, expert_directory("Hopper-v5", root=tmp_path))
-    reloaded = load_expert_demonstrations("Hopper-v5", num_trajectories=3, seed=0, root=tmp_path,
+    reloaded = load_shipped_demonstrations("Hopper-v5", num_trajectories=3, seed=0, root=tmp_path,
                                           cache_dir=tmp_path / "cache")
     assert sorted(torch.unique(reloaded["trajectory"]).tolist()) == [0, 1, 2]
     assert torch.equal(reloaded["observation"][reloaded["trajectory"] == 2], every["observation"][every["trajectory"] == 2])

@@ -16,24 +16,57 @@ def collect_demonstrations(
     env: EnvBase,
     policy,
     *,
-    num_trajectories: int,
     max_steps: int,
     seed: int,
+    num_trajectories: int | None = None,
+    indices=None,
+    seed_each: bool = False,
     exploration_type: ExplorationType = ExplorationType.DETERMINISTIC,
 ) -> TensorDict:
-    """Runs ``policy`` for ``num_trajectories`` episodes and returns their flat transitions.
+    """Runs ``policy`` for some episodes and returns their flat transitions.
 
-    Each episode stops at ``max_steps`` or when the env says done. Transitions get a
-    ``trajectory`` index; the env is seeded once with ``seed`` so the set is repeatable.
+    Each episode stops at ``max_steps`` or when the env says done; its transitions get a
+    ``trajectory`` index. Only the transitions are kept: the policy's own outputs besides the
+    action (a tanh-Gaussian's ``loc`` and ``scale``) are dropped.
+
+    Two seeding modes:
+
+    * ``seed_each=False`` (default): the env is seeded once with ``seed``, and the episodes
+      ``0 .. num_trajectories - 1`` follow one another, so the set is repeatable as a whole.
+    * ``seed_each=True``: episode ``i`` of ``indices`` runs with the env and torch seeded
+      ``seed + i``, so any subset is reproducible without the others: a shipped file can hold
+      the first few and the rest be generated on demand (how the experts' demonstrations are
+      recorded, :mod:`torchrl_ndi.experts`).
+
+    Args:
+        env: the environment.
+        policy: a TorchRL policy (a module writing ``"action"``).
+
+    Keyword Args:
+        max_steps: episode length limit.
+        seed: the env seed (``seed_each``: the base seed).
+        num_trajectories: how many episodes, numbered from 0 (or give ``indices``).
+        indices: which episodes (``seed_each=True`` only); their numbers become the
+            ``trajectory`` index.
+        seed_each: see above.
+        exploration_type: ``DETERMINISTIC`` (the mean action) or ``RANDOM`` (sampled actions).
     """
-    if num_trajectories < 1:
-        raise ValueError(f"num_trajectories must be >= 1, got {num_trajectories}.")
-    env.set_seed(int(seed))
+    if (num_trajectories is None) == (indices is None):
+        raise ValueError("Give num_trajectories or indices, not both or neither.")
+    if indices is not None and not seed_each:
+        raise ValueError("indices pick episodes by their own seeds: pass seed_each=True.")
+    indices = list(range(num_trajectories)) if indices is None else [int(i) for i in indices]
+    if not indices:
+        raise ValueError(f"At least one trajectory is needed, got num_trajectories={num_trajectories}.")
+    if not seed_each:
+        env.set_seed(int(seed))
     episodes = []
     with set_exploration_type(exploration_type):
-        for i in range(num_trajectories):
-            rollout = env.rollout(max_steps, policy, break_when_any_done=True)
-            rollout = rollout.reshape(-1)
+        for i in indices:
+            if seed_each:
+                env.set_seed(int(seed) + i)
+                torch.manual_seed(int(seed) + i)
+            rollout = env.rollout(max_steps, policy, break_when_any_done=True).reshape(-1)
             rollout.set(TRAJECTORY_KEY, torch.full(rollout.shape, i, dtype=torch.int64))
-            episodes.append(rollout)
+            episodes.append(rollout.exclude("loc", "scale"))
     return torch.cat(episodes, 0)

@@ -7,10 +7,9 @@ from torchrl_ndi.experts.store import (
     available_experts,
     expert_directory,
     export_expert,
-    load_expert_demonstrations,
+    load_shipped_demonstrations,
     load_expert_policy,
     record_filtered_trajectories,
-    record_trajectories,
 )
 
 __all__ = [
@@ -21,10 +20,9 @@ __all__ = [
     "available_experts",
     "expert_directory",
     "export_expert",
-    "load_expert_demonstrations",
+    "load_shipped_demonstrations",
     "load_expert_policy",
     "record_filtered_trajectories",
-    "record_trajectories",
     "ReferenceReturns",
     "reference_returns",
     "sha256_of",

@@ -10,7 +10,7 @@ from torchrl_ndi.data.collection import collect_demonstrations
 from torchrl_ndi.data.demonstrations import load_demonstrations, select_trajectories
 from torchrl_ndi.envs.factory import make_env
 from torchrl_ndi.envs.point_reach import POINT_REACH_ID, make_point_reach_expert
-from torchrl_ndi.experts.store import available_experts, load_expert_demonstrations
+from torchrl_ndi.experts.store import available_experts, load_shipped_demonstrations
 
 __all__ = ["expert_demonstrations", "BUILT_IN_EXPERT_SEED"]
 
@@ -44,7 +44,7 @@ def expert_demonstrations(
         if recorded_on is not None and recorded_on != env_id:
             raise ValueError(f"{path} holds demonstrations of {recorded_on!r}, not of {env_id!r}.")
     elif env_id in available_experts():
-        return load_expert_demonstrations(env_id, num_trajectories=num_trajectories, seed=seed)
+        return load_shipped_demonstrations(env_id, num_trajectories=num_trajectories, seed=seed)
     elif env_id == POINT_REACH_ID:
         env = make_env(env_id)
         data = collect_demonstrations(

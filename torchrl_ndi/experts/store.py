@@ -10,11 +10,12 @@ from pathlib import Path
 import torch
 from tensordict import TensorDict
 from torchrl.envs import EnvBase
-from torchrl.envs.utils import ExplorationType, set_exploration_type
+from torchrl.envs.utils import ExplorationType
 from torchrl.modules import ProbabilisticActor
 
 from torchrl_ndi.agents.sac import make_sac_actor
 from torchrl_ndi.atomic_io import atomic_torch_save
+from torchrl_ndi.data.collection import collect_demonstrations
 from torchrl_ndi.data.demonstrations import (
     TRAJECTORY_KEY,
     load_demonstrations,
@@ -30,9 +31,8 @@ __all__ = [
     "expert_directory",
     "available_experts",
     "load_expert_policy",
-    "load_expert_demonstrations",
+    "load_shipped_demonstrations",
     "record_filtered_trajectories",
-    "record_trajectories",
     "export_expert",
 ]
 
@@ -106,24 +106,11 @@ def load_expert_policy(
 
 
 @torch.no_grad()
-def record_trajectories(
-    env: EnvBase, policy, *, indices, demo_seed: int, max_steps: int, exploration: str
-) -> TensorDict:
-    """Records trajectory ``i`` of ``indices`` with the env seeded ``demo_seed + i``.
-
-    Seeding each trajectory on its own makes any subset reproducible without the others,
-    so a shipped file can hold the first few and the rest be generated on demand.
-    """
+def _record(env: EnvBase, policy, *, indices, demo_seed: int, max_steps: int, exploration: str) -> TensorDict:
+    """Trajectory ``i`` of ``indices`` with the env seeded ``demo_seed + i`` (``collect_demonstrations(seed_each=True)``)."""
     kind = {"deterministic": ExplorationType.DETERMINISTIC, "random": ExplorationType.RANDOM}[exploration]
-    episodes = []
-    with set_exploration_type(kind):
-        for i in indices:
-            env.set_seed(int(demo_seed) + int(i))
-            torch.manual_seed(int(demo_seed) + int(i))
-            rollout = env.rollout(max_steps, policy, break_when_any_done=True).reshape(-1)
-            rollout.set(TRAJECTORY_KEY, torch.full(rollout.shape, int(i), dtype=torch.int64))
-            episodes.append(rollout.exclude("loc", "scale"))
-    return torch.cat(episodes, 0)
+    return collect_demonstrations(env, policy, indices=indices, seed=demo_seed, seed_each=True, max_steps=max_steps,
+                                  exploration_type=kind)
 
 
 def record_filtered_trajectories(
@@ -140,7 +127,7 @@ def record_filtered_trajectories(
 ) -> tuple[TensorDict, list[int]]:
     """Records ``count`` trajectories that pass a filter, skipping the others.
 
-    Candidate ``i`` (``0, 1, ...``) is recorded as :func:`record_trajectories` does, with env
+    Candidate ``i`` (``0, 1, ...``) is recorded as :func:`~torchrl_ndi.data.collect_demonstrations` with ``seed_each=True`` does, with env
     seed ``demo_seed + i``; the kept ones' ``i`` are returned for the manifest's
     ``demo_indices``, so any of them can be regenerated alone. For tasks whose expert
     sometimes ends an episode early (Ant-v5's torso leaving its healthy height) or gets stuck
@@ -150,7 +137,7 @@ def record_filtered_trajectories(
 
     Keyword Args:
         count: trajectories to keep.
-        demo_seed, max_steps, exploration: as for :func:`record_trajectories`.
+        demo_seed, max_steps, exploration: the base seed, the episode limit and 'deterministic' or 'random' actions.
         max_attempts: candidates to try before giving up.
         full_length: keep only trajectories that run all ``max_steps`` steps.
         min_return: keep only trajectories with at least this return (``None``: no bound).
@@ -174,7 +161,7 @@ def record_filtered_trajectories(
     """
     kept, indices = [], []
     for i in range(int(max_attempts)):
-        rollout = record_trajectories(env, policy, indices=[i], demo_seed=demo_seed, max_steps=max_steps,
+        rollout = _record(env, policy, indices=[i], demo_seed=demo_seed, max_steps=max_steps,
                                       exploration=exploration)
         if full_length and rollout.shape[0] < max_steps:
             continue
@@ -194,7 +181,7 @@ def _default_cache_dir() -> Path:
     return Path(os.environ.get("TORCHRL_NDI_CACHE", Path.home() / ".cache" / "torchrl_ndi"))
 
 
-def load_expert_demonstrations(
+def load_shipped_demonstrations(
     env_id: str,
     *,
     num_trajectories: int,
@@ -236,7 +223,7 @@ def _generated(manifest: ExpertManifest, root, cache_dir) -> TensorDict:
             logger.warning("ignoring the demonstration cache %s (%s); generating it again", path, err)
     env = make_env(manifest.env_id)
     policy = load_expert_policy(manifest.env_id, root=root)
-    data = record_trajectories(env, policy, indices=indices, demo_seed=manifest.demo_seed,
+    data = _record(env, policy, indices=indices, demo_seed=manifest.demo_seed,
                                max_steps=manifest.max_steps, exploration=manifest.demo_exploration)
     returns = torch.stack([data["next", "reward"][data[TRAJECTORY_KEY] == i].sum() for i in indices])
     # the mean of the generated returns against the manifest's: within 4 standard errors (from the
