@@ -6,12 +6,12 @@ from torch import nn
 
 from torchrl_ndi.agents.matmul_dtype import MatmulDtypeChoice
 from torchrl_ndi.density.base import check_hidden_sizes
-from torchrl_ndi.nn import Standardizer, legacy_standardizer_keys
+from torchrl_ndi.nn import Standardized
 
 __all__ = ["StateActionMLP"]
 
 
-class StateActionMLP(nn.Module):
+class StateActionMLP(Standardized, nn.Module):
     """``MLP(standardise(cat(observation, action))) -> [..., out_features]``.
 
     The baselines' networks (Kim et al., NeurIPS 2021, appendix B: two layers of 256):
@@ -69,18 +69,7 @@ class StateActionMLP(nn.Module):
             prev = h
         layers.append(nn.Linear(prev, self.out_features, bias=output_bias))
         self.net = nn.Sequential(*layers)
-        self.standardizer = Standardizer.identity(self.observation_dim + self.action_dim)
-        legacy_standardizer_keys(self)
-
-    @property
-    def loc(self) -> torch.Tensor:
-        """The standardisation's mean (of :attr:`standardizer`)."""
-        return self.standardizer.loc
-
-    @property
-    def scale(self) -> torch.Tensor:
-        """The standardisation's std (of :attr:`standardizer`)."""
-        return self.standardizer.scale
+        self.add_standardizer(self.observation_dim + self.action_dim)
 
     @torch.no_grad()
     def fit_standardization(

@@ -13,12 +13,12 @@ import math
 import torch
 from torch import nn
 
-from torchrl_ndi.nn import Standardizer, legacy_standardizer_keys
+from torchrl_ndi.nn import Standardized
 
 __all__ = ["DensityModel"]
 
 
-class DensityModel(nn.Module):
+class DensityModel(Standardized, nn.Module):
     """Base class of a density ``q(s, a)`` over concatenated ``(observation, action)``.
 
     The model works on standardised inputs ``z = (x - loc) / scale`` where
@@ -50,18 +50,7 @@ class DensityModel(nn.Module):
         self.observation_dim = int(observation_dim)
         self.action_dim = int(action_dim)
         dim = self.observation_dim + self.action_dim
-        self.standardizer = Standardizer.identity(dim)
-        legacy_standardizer_keys(self)
-
-    @property
-    def loc(self) -> torch.Tensor:
-        """The standardisation's mean (of :attr:`standardizer`)."""
-        return self.standardizer.loc
-
-    @property
-    def scale(self) -> torch.Tensor:
-        """The standardisation's std (of :attr:`standardizer`)."""
-        return self.standardizer.scale
+        self.add_standardizer(dim)
 
     @property
     def input_dim(self) -> int:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-__all__ = ["Standardizer", "legacy_standardizer_keys"]
+__all__ = ["Standardized", "Standardizer", "legacy_standardizer_keys"]
 
 
 class Standardizer(nn.Module):
@@ -104,3 +104,25 @@ def legacy_standardizer_keys(module: nn.Module, attribute: str = "standardizer")
                 state_dict[new] = state_dict.pop(old)
 
     module._register_load_state_dict_pre_hook(hook)
+
+
+class Standardized:
+    """Mixin of a module whose inputs go through a :class:`Standardizer` at ``self.standardizer``.
+
+    :meth:`add_standardizer` creates it (the identity, to be fitted) and lets state dicts of the
+    older layout load (:func:`legacy_standardizer_keys`); :attr:`loc` and :attr:`scale` read it.
+    """
+
+    def add_standardizer(self, dim: int) -> None:
+        self.standardizer = Standardizer.identity(dim)
+        legacy_standardizer_keys(self)
+
+    @property
+    def loc(self) -> torch.Tensor:
+        """The standardisation's mean (of :attr:`standardizer`)."""
+        return self.standardizer.loc
+
+    @property
+    def scale(self) -> torch.Tensor:
+        """The standardisation's std (of :attr:`standardizer`)."""
+        return self.standardizer.scale

@@ -4,12 +4,12 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from torchrl_ndi.nn import Standardizer, legacy_standardizer_keys
+from torchrl_ndi.nn import Standardized
 
 __all__ = ["MICritic", "GaussianKernelCritic", "LearnedCritic"]
 
 
-class MICritic(nn.Module):
+class MICritic(Standardized, nn.Module):
     """Base class of a critic on consecutive states, with state standardisation.
 
     Any ``f`` gives a valid lower bound ``I_NWJ^f`` of ``I(s_{t+1}; s_t)`` (Kim et al.,
@@ -26,18 +26,7 @@ class MICritic(nn.Module):
         if state_dim < 1:
             raise ValueError(f"state_dim must be >= 1, got {state_dim}.")
         self.state_dim = int(state_dim)
-        self.standardizer = Standardizer.identity(state_dim)
-        legacy_standardizer_keys(self)
-
-    @property
-    def loc(self) -> torch.Tensor:
-        """The standardisation's mean (of :attr:`standardizer`)."""
-        return self.standardizer.loc
-
-    @property
-    def scale(self) -> torch.Tensor:
-        """The standardisation's std (of :attr:`standardizer`)."""
-        return self.standardizer.scale
+        self.add_standardizer(state_dim)
 
     @torch.no_grad()
     def fit_standardization(self, states: torch.Tensor, *, min_scale: float = 1e-3) -> None:
