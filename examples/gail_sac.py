@@ -20,7 +20,6 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import Compose
-from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import StateActionMLP, make_sac_actor, make_sac_loss, make_sac_qvalue
 from torchrl_ndi.envs import episode_limit, make_env
@@ -35,6 +34,7 @@ from torchrl_ndi.training import (
     is_due,
     make_collector,
     make_run_logger,
+    progress_bar,
     ReplayBufferState,
     resume_frames,
     RunFolder,
@@ -116,7 +116,7 @@ def main(cfg: DictConfig) -> float:
                                random_warmup=cfg.bc_pretrain.epochs == 0)  # a BC-pretrained actor collects it
     collector = collector if not stopper.saturated else []
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
-    bar = tqdm(total=total, initial=frames, desc="GAIL-SAC", disable=not cfg.progress)
+    bar = progress_bar(total=total, initial=frames, desc="GAIL-SAC", disable=not cfg.progress)
     start, start_frames, updates = time.perf_counter(), frames, 0
 
     # ---- SAC on the discriminator reward, and discriminator steps ----------------------------

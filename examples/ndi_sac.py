@@ -23,7 +23,6 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
 from torchrl_ndi.data import ExpertReplayMix
@@ -41,6 +40,7 @@ from torchrl_ndi.training import (
     is_due,
     make_collector,
     make_run_logger,
+    progress_bar,
     ReplayBufferState,
     resume_frames,
     RunFolder,
@@ -171,7 +171,7 @@ def main(cfg: DictConfig) -> float:
                                lean_policy=cfg.sac.lean_policy,
                                random_warmup=cfg.bc_pretrain.epochs == 0)  # a BC-pretrained actor collects it
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
-    bar = tqdm(total=total, initial=frames, desc="NDI-SAC", disable=not cfg.progress)
+    bar = progress_bar(total=total, initial=frames, desc="NDI-SAC", disable=not cfg.progress)
     start, start_frames = time.perf_counter(), frames
 
     # ---- Phase 2: SAC on the NDI reward ----------------------------------------------------------

@@ -22,12 +22,11 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs.utils import ExplorationType, set_exploration_type
-from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import Standardizer, make_discrete_sac_actor, make_discrete_sac_loss, make_discrete_sac_qvalue
 from torchrl_ndi.atomic_io import atomic_torch_save, atomic_write_text
 from torchrl_ndi.envs import ROOM_WORLD_ID, RoomWorldEnv, make_env, rooms_visited
-from torchrl_ndi.training import check_config, make_collector, make_run_logger, RunFolder, SACUpdater, UpdateSchedule
+from torchrl_ndi.training import check_config, make_collector, make_run_logger, RunFolder, SACUpdater, UpdateSchedule, progress_bar
 from torchrl_ndi.transforms import GaussianKernelCritic, MIReward
 
 log = logging.getLogger("room_world")
@@ -75,7 +74,7 @@ def main(cfg: DictConfig) -> float:
                                frames_per_batch=cfg.sac.frames_per_batch,
                                init_random_frames=cfg.sac.init_random_frames, device=device)
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
-    bar = tqdm(total=total, desc=f"Room World lambda_f={cfg.reward.lambda_f}", disable=not cfg.progress)
+    bar = progress_bar(total=total, desc=f"Room World lambda_f={cfg.reward.lambda_f}", disable=not cfg.progress)
     frames, start = 0, time.perf_counter()
 
     # ---- SAC on r_pi (entropy bonus) + lambda_f r_f --------------------------------------------

@@ -16,7 +16,6 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
 from torchrl_ndi.envs import episode_limit, make_env
@@ -28,6 +27,7 @@ from torchrl_ndi.training import (
     is_due,
     make_collector,
     make_run_logger,
+    progress_bar,
     ReplayBufferState,
     resume_frames,
     RunFolder,
@@ -91,7 +91,7 @@ def main(cfg: DictConfig) -> float:
                                init_random_frames=cfg.sac.init_random_frames, device=device,
                                lean_policy=cfg.sac.lean_policy)
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=learning_starts)
-    bar = tqdm(total=total, initial=frames, desc=f"SAC {cfg.env.name}", disable=not cfg.progress)
+    bar = progress_bar(total=total, initial=frames, desc=f"SAC {cfg.env.name}", disable=not cfg.progress)
     start, start_frames = time.perf_counter(), frames
 
     # ---- SAC on the env reward ------------------------------------------------------------

@@ -20,7 +20,6 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from tqdm.auto import tqdm
 
 from torchrl_ndi.agents import (
     Standardizer,
@@ -41,6 +40,7 @@ from torchrl_ndi.training import (
     is_due,
     make_collector,
     make_run_logger,
+    progress_bar,
     ReplayBufferState,
     resume_frames,
     RunFolder,
@@ -114,7 +114,7 @@ def main(cfg: DictConfig) -> float:
                                frames_per_batch=cfg.sac.frames_per_batch,
                                init_random_frames=cfg.sac.init_random_frames, device=device)
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.start_updates_frames)
-    bar = tqdm(total=total, initial=frames, desc="ValueDICE", disable=not cfg.progress)
+    bar = progress_bar(total=total, initial=frames, desc="ValueDICE", disable=not cfg.progress)
     start, start_frames = time.perf_counter(), frames
 
     # ---- The min-max game on expert and replay batches ----------------------------------------

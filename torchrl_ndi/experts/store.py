@@ -221,10 +221,12 @@ def _generated(manifest: ExpertManifest, root, cache_dir) -> TensorDict:
                 return data
         except ValueError as err:  # unreadable, or fails its checksum: generated again below
             logger.warning("ignoring the demonstration cache %s (%s); generating it again", path, err)
+    logger.info("generating %d demonstrations of %s from its shipped expert (not in the shipped file; cached in %s)",
+                len(indices), manifest.env_id, path)
     env = make_env(manifest.env_id)
     policy = load_expert_policy(manifest.env_id, root=root)
     data = _record(env, policy, indices=indices, demo_seed=manifest.demo_seed,
-                               max_steps=manifest.max_steps, exploration=manifest.demo_exploration)
+                   max_steps=manifest.max_steps, exploration=manifest.demo_exploration)
     returns = torch.stack([data["next", "reward"][data[TRAJECTORY_KEY] == i].sum() for i in indices])
     # the mean of the generated returns against the manifest's: within 4 standard errors (from the
     # manifest's std) plus 5 % of the mean. A test on the mean, not on each trajectory, because a
