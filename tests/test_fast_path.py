@@ -80,6 +80,28 @@ def test_fused_float32_equals_sacloss_values_and_gradients(key, bounds, layer_no
         assert torch.allclose(a, b, rtol=1e-4, atol=1e-5)
 
 
+@pytest.mark.parametrize("reduction", ["mean", "sum"])
+def test_fused_equals_sacloss_under_priority_weights_and_reductions(reduction):
+    """The reductions FusedSACLoss owns (on SACLoss's public attributes) give SACLoss's numbers."""
+    ref, fused = _losses()
+    for loss in (ref, fused):
+        loss.reduction = reduction
+    batch = _batch()
+    batch["priority_weight"] = torch.rand(batch.shape[0]) + 0.1
+    for key in ("loss_actor", "loss_qvalue", "loss_alpha"):
+        out_ref, _ = _grads(ref, batch, key)
+        out_fused, _ = _grads(fused, batch, key)
+        assert torch.allclose(out_ref[key], out_fused[key], rtol=1e-5, atol=1e-5), key
+
+
+def test_fused_refuses_a_loss_mask_it_would_ignore():
+    _, fused = _losses()
+    batch = _batch()
+    batch["collector", "mask"] = torch.ones(batch.shape[0], dtype=torch.bool)
+    with pytest.raises(ValueError, match="loss mask .*collector.*mask"):
+        fused(batch)
+
+
 def test_fused_writes_the_same_td_error_priority():
     ref, fused = _losses()
     batch_ref, batch_fused = _batch(), None

@@ -95,7 +95,7 @@ def test_block_checkpoints_rewrite_only_changed_blocks_and_restore_exactly(tmp_p
     ckpt.restore({"rb": ReplayBufferState(back, directory=tmp_path / "blocks", block_rows=100)})
     assert len(back) == 280
     torch.testing.assert_close(back.storage[:280]["obs"], rb.storage[:280]["obs"])
-    assert back._writer.state_dict() == rb._writer.state_dict()
+    assert back.writer.state_dict() == rb.writer.state_dict()
 
 
 def test_block_checkpoints_follow_a_wrapped_buffer(tmp_path):

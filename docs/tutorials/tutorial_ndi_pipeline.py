@@ -69,8 +69,10 @@ env = make_env(POINT_REACH_ID, seed=0)
 eval_env = make_env(POINT_REACH_ID, seed=1)
 obs_spec, act_spec = env.observation_spec["observation"], env.action_spec
 actor = make_sac_actor(obs_spec, act_spec, hidden_sizes=(64, 64))
+# implementation="torchrl": TorchRL's SACLoss itself (the examples' default, "fused", is FusedSACLoss,
+# the same losses in one pass of tensor code, pinned to SACLoss by tests/test_fast_path.py)
 loss, target_updater = make_sac_loss(actor, make_sac_qvalue(obs_spec, act_spec, hidden_sizes=(64, 64)),
-                                     action_spec=act_spec)
+                                     action_spec=act_spec, implementation="torchrl")
 sac = SACUpdater(loss, target_updater)
 
 random_return = evaluate_policy(eval_env, actor, num_episodes=5, max_steps=50).mean_return

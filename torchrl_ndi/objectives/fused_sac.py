@@ -5,7 +5,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torch import nn
 from torchrl.modules import MLP
-from torchrl.objectives import SACLoss
+from torchrl.objectives import AUTO_LOSS_MASK_KEYS, SACLoss
 from torchrl.objectives.value import TD0Estimator
 
 from torchrl_ndi.agents.matmul_dtype import MatmulDtypeChoice
@@ -77,11 +77,11 @@ class FusedSACLoss(SACLoss):
     """
 
     def __init__(self, actor_network, qvalue_network, *, matmul_dtype: torch.dtype | str | None = torch.float32, **kwargs) -> None:
-        super().__init__(actor_network, qvalue_network, **kwargs)
-        if self._version != 2:
+        if kwargs.get("value_network") is not None:
             raise ValueError("FusedSACLoss implements SAC v2 (no value network); drop value_network or use SACLoss.")
-        if self.skip_done_states:
+        if kwargs.get("skip_done_states"):
             raise ValueError("FusedSACLoss does not implement skip_done_states=True; use SACLoss.")
+        super().__init__(actor_network, qvalue_network, **kwargs)
         self._matmul_dtype = MatmulDtypeChoice(matmul_dtype)
         self._parse_actor()
         self._parse_qvalue()
@@ -151,8 +151,49 @@ class FusedSACLoss(SACLoss):
         affine = (self._action_mid, self._action_half) if self._has_affine else None
         return tanh_normal_rsample(loc, scale, noise, affine)
 
+    # ---- SACLoss's conventions, on its public attributes only ----------------------------------
+    def _current_alpha(self) -> torch.Tensor:
+        """The temperature ``exp(log_alpha)``, ``log_alpha`` first clamped to ``[min_log_alpha, max_log_alpha]``."""
+        if self.min_log_alpha is not None or self.max_log_alpha is not None:
+            self.log_alpha.data.clamp_(self.min_log_alpha, self.max_log_alpha)
+        with torch.no_grad():
+            return self.log_alpha.exp()
+
+    def _temperature_loss(self, log_prob: torch.Tensor) -> torch.Tensor:
+        """``-log_alpha (log pi + target_entropy)``; zeros without a target entropy (a fixed temperature)."""
+        if self.target_entropy is None:
+            return torch.zeros_like(log_prob)
+        return -self.log_alpha * (log_prob + self.target_entropy)
+
+    def _priority_weights(self, tensordict: TensorDictBase) -> torch.Tensor | None:
+        """Importance weights of a prioritised replay buffer, where the loss uses them."""
+        if self.use_prioritized_weights not in (True, "auto"):
+            return None
+        weights = tensordict.get(self.tensor_keys.priority_weight, None)
+        return None if weights is None else weights.reshape(-1)
+
+    def _reduce(self, loss: torch.Tensor, weights: torch.Tensor | None) -> torch.Tensor:
+        """``reduction`` over the batch: ``mean`` (weighted: ``sum(w l) / sum(w)``), ``sum`` or ``none``."""
+        if weights is not None:
+            if self.reduction == "mean":
+                return (loss * weights).sum() / weights.sum()
+            loss = loss * weights
+        if self.reduction == "mean":
+            return loss.mean()
+        if self.reduction == "sum":
+            return loss.sum()
+        return loss
+
+    @staticmethod
+    def _refuse_loss_masks(tensordict: TensorDictBase) -> None:
+        for key in AUTO_LOSS_MASK_KEYS:
+            if tensordict.get(key, None) is not None:
+                raise ValueError(f"The batch holds the loss mask {key!r}, which FusedSACLoss does not apply (SACLoss "
+                                 f"does); drop it from the batch, or use {_FALLBACK}.")
+
     # ---- the loss -------------------------------------------------------------------------------
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        self._refuse_loss_masks(tensordict)
         estimator = self.value_estimator
         if not isinstance(estimator, TD0Estimator):
             raise ValueError(f"FusedSACLoss implements the TD(0) target; got {type(estimator).__name__}. "
@@ -170,7 +211,7 @@ class FusedSACLoss(SACLoss):
         noise_next = torch.empty_like(loc[b:]).normal_()
         noise = torch.empty_like(loc[:b]).normal_()
         action_pi, log_prob = self._sample(loc[:b], scale[:b], noise)
-        alpha = self._alpha
+        alpha = self._current_alpha()
 
         with torch.no_grad():
             next_action, next_log_prob = self._sample(loc[b:].detach(), scale[b:].detach(), noise_next)
@@ -182,13 +223,12 @@ class FusedSACLoss(SACLoss):
 
         td_error = self._qvalues(self._q_input(tensordict, tensordict.get(keys.action)),
                                  self.qvalue_network_params) - target
-        min_q_pi = self._qvalues(self._q_input(tensordict, action_pi), self._cached_detached_qvalue_params).min(0)[0]
+        min_q_pi = self._qvalues(self._q_input(tensordict, action_pi), self.qvalue_network_params.detach()).min(0)[0]
 
-        weights = self._maybe_get_priority_weight(tensordict)
-        loss_actor = self._reduce_loss(alpha * log_prob - min_q_pi, tensordict=tensordict, weights=weights)
-        loss_qvalue = self._reduce_loss(td_error.pow(2).sum(0), tensordict=tensordict, weights=weights)
-        loss_alpha = self._reduce_loss(self._alpha_loss(log_prob=log_prob.detach()), tensordict=tensordict,
-                                       weights=weights)
+        weights = self._priority_weights(tensordict)
+        loss_actor = self._reduce(alpha * log_prob - min_q_pi, weights)
+        loss_qvalue = self._reduce(td_error.pow(2).sum(0), weights)
+        loss_alpha = self._reduce(self._temperature_loss(log_prob.detach()), weights)
         tensordict.set(keys.priority, td_error.abs().detach().max(0)[0])
         out = TensorDict({"loss_actor": loss_actor, "loss_qvalue": loss_qvalue, "loss_alpha": loss_alpha,
                           "alpha": alpha, "entropy": -log_prob.detach().mean()}, batch_size=[])

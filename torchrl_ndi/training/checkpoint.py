@@ -89,7 +89,7 @@ class ReplayBufferState:
         if self.directory is None:
             # clone: the rows are views of the pre-allocated storage, which torch.save would write whole
             rows = rb.storage[:n].clone().to_dict() if n else {}
-            return {"rows": rows, "size": n, "writer": rb._writer.state_dict()}
+            return {"rows": rows, "size": n, "writer": rb.writer.state_dict()}
         self.directory.mkdir(parents=True, exist_ok=True)
         self._save_id += 1
         previous = {block["index"]: block for block in self._committed}
@@ -109,7 +109,7 @@ class ReplayBufferState:
         keep = {block["file"] for block in blocks} | {block["file"] for block in self._committed}
         self._remove_unlisted(keep)
         self._committed = blocks
-        return {"blocks": blocks, "size": n, "writer": rb._writer.state_dict(), "save_id": self._save_id,
+        return {"blocks": blocks, "size": n, "writer": rb.writer.state_dict(), "save_id": self._save_id,
                 "written": written}
 
     def load_state_dict(self, state_dict: dict) -> None:
@@ -138,7 +138,7 @@ class ReplayBufferState:
             self._committed = list(state_dict["blocks"])
             self._save_id = int(state_dict.get("save_id", 0))
             self._remove_unlisted({block["file"] for block in self._committed})
-        rb._writer.load_state_dict(state_dict["writer"])
+        rb.writer.load_state_dict(state_dict["writer"])
 
     def _remove_unlisted(self, keep: set[str]) -> None:
         for path in self.directory.glob("block*.pt"):
