@@ -11,8 +11,6 @@ an expert batch against the same policy batch.
 from __future__ import annotations
 
 import logging
-import time
-from pathlib import Path
 
 import hydra
 import torch
@@ -21,25 +19,24 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import Compose
 
-from torchrl_ndi.agents import StateActionMLP, make_sac_actor, make_sac_loss, make_sac_qvalue
-from torchrl_ndi.envs import episode_limit, make_env
+from torchrl_ndi.agents import StateActionMLP
+from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.objectives import GAILDiscriminatorLoss
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
-    check_config,
     Checkpointer,
     finish_run,
     fit_bc,
-    is_due,
     make_collector,
     make_run_logger,
     progress_bar,
     ReplayBufferState,
     resume_frames,
-    RunFolder,
-    SACUpdater,
+    RunRecorder,
+    SACAgent,
     SaturationStopper,
+    start_run,
     UpdateSchedule,
 )
 from torchrl_ndi.transforms import AbsorbingStateReward, DiscriminatorReward
@@ -49,15 +46,9 @@ log = logging.getLogger("gail_sac")
 
 @hydra.main(config_path="config", config_name="gail_sac", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    check_config(OmegaConf.to_container(cfg, resolve=True), exit_on_error=True)  # bad settings: one line
-    max_steps = episode_limit(cfg.env.name, cfg.env.max_episode_steps)  # null: the env's registered limit
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
-    run_folder = RunFolder.claim(run_dir, OmegaConf.to_container(cfg, resolve=True),  # one writer, one config
-                                 allow_config_change=cfg.checkpoint.allow_config_change)
-    device = torch.device(cfg.device)
-    torch.manual_seed(cfg.seed)
-    if cfg.threads:
-        torch.set_num_threads(cfg.threads)
+    # bad settings end here in one line; one writer and one config per run folder; seeds and threads
+    run = start_run(OmegaConf.to_container(cfg, resolve=True), run_dir=HydraConfig.get().runtime.output_dir)
+    run_dir, device, max_steps = run.dir, run.device, run.max_steps
 
     # ---- Expert demonstrations, in a buffer the discriminator samples from ------------------
     demos = expert_demonstrations(cfg.env.name, num_trajectories=cfg.demonstrations.num_trajectories,
@@ -81,15 +72,8 @@ def main(cfg: DictConfig) -> float:
     # ---- Environments, SAC agent and its loss (as in ndi_sac.py) -----------------------------
     train_env = make_env(cfg.env.name, device=device, seed=cfg.seed)
     eval_env = make_env(cfg.env.name, device=device, seed=cfg.seed + 10_000)
-    obs_spec, action_spec = train_env.observation_spec["observation"], train_env.action_spec
-    actor = make_sac_actor(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes), device=device)
-    qvalue = make_sac_qvalue(obs_spec, action_spec, hidden_sizes=tuple(cfg.sac.hidden_sizes),
-                             layer_norm=cfg.sac.critic_layer_norm, device=device)
-    loss, target_updater = make_sac_loss(actor, qvalue, gamma=cfg.sac.gamma, tau=cfg.sac.tau, action_spec=action_spec,
-                                         implementation=cfg.sac.implementation, matmul_dtype=cfg.sac.matmul_dtype)
-    sac = SACUpdater(loss, target_updater, actor_lr=cfg.sac.actor_lr, critic_lr=cfg.sac.critic_lr,
-                     alpha_lr=cfg.sac.alpha_lr,
-                     optimizer_layout=cfg.sac.optimizer_layout)
+    agent = SACAgent.from_config(train_env, cfg.sac, device=device)  # actor, Q-networks, loss, optimisers
+    actor, loss, sac = agent.actor, agent.loss, agent.updater
     replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.sac.buffer_size, device=device),
                                            batch_size=cfg.sac.batch_size, transform=reward_transform)
     if cfg.bc_pretrain.epochs > 0 and not (cfg.checkpoint.resume and (run_dir / "checkpoint.pt").exists()):
@@ -117,7 +101,10 @@ def main(cfg: DictConfig) -> float:
     collector = collector if not stopper.saturated else []
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
     bar = progress_bar(total=total, initial=frames, desc="GAIL-SAC", disable=not cfg.progress)
-    start, start_frames, updates = time.perf_counter(), frames, 0
+    recorder = RunRecorder(evaluator=evaluator, logger=logger, checkpointer=checkpointer, stateful=stateful,
+                           eval_interval=cfg.eval.interval, checkpoint_interval=cfg.checkpoint.interval,
+                           total_frames=total, frames=frames, bar=bar)
+    updates = 0
 
     # ---- SAC on the discriminator reward, and discriminator steps ----------------------------
     for data in collector:
@@ -142,17 +129,7 @@ def main(cfg: DictConfig) -> float:
         if cfg.discriminator.stop_on_saturation and frames > cfg.sac.init_random_frames:
             stopper.add_transitions(disc_reward.term(data, data["next"]), data["next", "done"])
 
-        if is_due(frames, cfg.eval.interval, data.numel(), total) or stopper.saturated:
-            result, eval_metrics = evaluator.evaluate(frames)
-            metrics.update(eval_metrics)
-            bar.set_postfix(ret=f"{result.mean_return:.1f}")
-            log.info("frames %d: eval return %.2f +- %.2f", frames, result.mean_return, result.std_return)
-        if logger is not None:
-            metrics["train/fps"] = (frames - start_frames) / (time.perf_counter() - start)
-            for name, value in metrics.items():
-                logger.log_scalar(name, float(value), step=frames)
-        if is_due(frames, cfg.checkpoint.interval, data.numel(), total) or stopper.saturated:
-            checkpointer.save(stateful, frames=frames)
+        recorder.record(frames, data.numel(), metrics, force=stopper.saturated)  # evaluate, log and checkpoint when due
         collector.update_policy_weights_()
         if stopper.saturated:
             log.info("discriminator reward saturated over %d episodes: stopping at %d frames",
@@ -164,7 +141,7 @@ def main(cfg: DictConfig) -> float:
 
     final = finish_run(eval_env, actor, env_id=cfg.env.name, run_dir=run_dir, frames=frames,
                        episodes=cfg.eval.episodes, max_steps=max_steps)
-    run_folder.release()  # the next writer may take the folder
+    run.folder.release()  # the next writer may take the folder
     return final["eval_return"]
 
 

@@ -8,30 +8,25 @@ The best policy by deterministic evaluation return is kept in the run folder as
 from __future__ import annotations
 
 import logging
-import time
-from pathlib import Path
 
 import hydra
-import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
-from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
-from torchrl_ndi.envs import episode_limit, make_env
+from torchrl_ndi.envs import make_env
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
-    check_config,
     Checkpointer,
     finish_run,
-    is_due,
     make_collector,
     make_run_logger,
     progress_bar,
     ReplayBufferState,
     resume_frames,
-    RunFolder,
-    SACUpdater,
+    RunRecorder,
+    SACAgent,
+    start_run,
     UpdateSchedule,
 )
 
@@ -40,29 +35,15 @@ log = logging.getLogger("train_expert")
 
 @hydra.main(config_path="config", config_name="train_expert", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    check_config(OmegaConf.to_container(cfg, resolve=True), exit_on_error=True)  # bad settings: one line
-    max_steps = episode_limit(cfg.env.name, cfg.env.max_episode_steps)  # null: the env's registered limit
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
-    run_folder = RunFolder.claim(run_dir, OmegaConf.to_container(cfg, resolve=True),  # one writer, one config
-                                 allow_config_change=cfg.checkpoint.allow_config_change)
-    device = torch.device(cfg.device)
-    if cfg.threads:
-        torch.set_num_threads(cfg.threads)
-    torch.manual_seed(cfg.seed)
+    # bad settings end here in one line; one writer and one config per run folder; seeds and threads
+    run = start_run(OmegaConf.to_container(cfg, resolve=True), run_dir=HydraConfig.get().runtime.output_dir)
+    run_dir, device, max_steps = run.dir, run.device, run.max_steps
 
     # ---- Environments and the SAC agent ---------------------------------------------------
     train_env = make_env(cfg.env.name, device=device, seed=cfg.seed)
     eval_env = make_env(cfg.env.name, device=device, seed=cfg.seed + 10_000)
-    obs_spec, action_spec = train_env.observation_spec["observation"], train_env.action_spec
-    hidden = tuple(cfg.sac.hidden_sizes)
-    actor = make_sac_actor(obs_spec, action_spec, hidden_sizes=hidden, device=device)
-    qvalue = make_sac_qvalue(obs_spec, action_spec, hidden_sizes=hidden, layer_norm=cfg.sac.critic_layer_norm,
-                             device=device)
-    loss, target_updater = make_sac_loss(actor, qvalue, gamma=cfg.sac.gamma, tau=cfg.sac.tau, action_spec=action_spec,
-                                         implementation=cfg.sac.implementation, matmul_dtype=cfg.sac.matmul_dtype)
-    sac = SACUpdater(loss, target_updater, actor_lr=cfg.sac.actor_lr, critic_lr=cfg.sac.critic_lr,
-                     alpha_lr=cfg.sac.alpha_lr,
-                     optimizer_layout=cfg.sac.optimizer_layout)
+    agent = SACAgent.from_config(train_env, cfg.sac, device=device)  # actor, Q-networks, loss, optimisers
+    actor, loss, sac = agent.actor, agent.loss, agent.updater
     replay_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(cfg.sac.buffer_size, device=device),
                                            batch_size=cfg.sac.batch_size)
 
@@ -92,7 +73,9 @@ def main(cfg: DictConfig) -> float:
                                lean_policy=cfg.sac.lean_policy)
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=learning_starts)
     bar = progress_bar(total=total, initial=frames, desc=f"SAC {cfg.env.name}", disable=not cfg.progress)
-    start, start_frames = time.perf_counter(), frames
+    recorder = RunRecorder(evaluator=evaluator, logger=logger, checkpointer=checkpointer, stateful=stateful,
+                           eval_interval=cfg.eval.interval, checkpoint_interval=cfg.checkpoint.interval,
+                           total_frames=total, frames=frames, bar=bar)
 
     # ---- SAC on the env reward ------------------------------------------------------------
     for data in collector:
@@ -102,17 +85,7 @@ def main(cfg: DictConfig) -> float:
         metrics = {}
         for _ in range(schedule.updates(frames=frames, new_frames=data.numel())):
             metrics.update({f"train/{k}": v for k, v in sac.step(replay_buffer.sample()).items()})
-        if is_due(frames, cfg.eval.interval, data.numel(), total):
-            result, eval_metrics = evaluator.evaluate(frames)
-            metrics.update(eval_metrics)
-            bar.set_postfix(ret=f"{result.mean_return:.0f}", best=f"{evaluator.best:.0f}")
-            log.info("frames %d: eval return %.1f +- %.1f (best %.1f), %.1f fps", frames, result.mean_return,
-                     result.std_return, evaluator.best, (frames - start_frames) / (time.perf_counter() - start))
-        if logger is not None:
-            for name, value in metrics.items():
-                logger.log_scalar(name, float(value), step=frames)
-        if is_due(frames, cfg.checkpoint.interval, data.numel(), total):
-            checkpointer.save(stateful, frames=frames)
+        recorder.record(frames, data.numel(), metrics)  # evaluate, log and checkpoint when due
         collector.update_policy_weights_()
     bar.close()
     if collector:
@@ -120,7 +93,7 @@ def main(cfg: DictConfig) -> float:
     # the final policy measured as every method's is (a sweep's "sac" oracle reads it)
     finish_run(eval_env, actor, env_id=cfg.env.name, run_dir=run_dir, frames=frames, episodes=cfg.eval.episodes,
                max_steps=max_steps)
-    run_folder.release()  # the next writer may take the folder
+    run.folder.release()  # the next writer may take the folder
     return evaluator.best
 
 

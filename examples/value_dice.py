@@ -12,11 +12,8 @@ noise, as in the public code.
 from __future__ import annotations
 
 import logging
-import time
-from pathlib import Path
 
 import hydra
-import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
@@ -28,22 +25,21 @@ from torchrl_ndi.agents import (
     make_sac_actor,
     orthogonal_init_,
 )
-from torchrl_ndi.envs import episode_limit, make_env
+from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.objectives import ValueDICELoss
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
-    check_config,
     Checkpointer,
     finish_run,
     fit_bc,
-    is_due,
     make_collector,
     make_run_logger,
     progress_bar,
     ReplayBufferState,
     resume_frames,
-    RunFolder,
+    RunRecorder,
+    start_run,
     UpdateSchedule,
     ValueDICEUpdater,
 )
@@ -53,15 +49,9 @@ log = logging.getLogger("value_dice")
 
 @hydra.main(config_path="config", config_name="value_dice", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    check_config(OmegaConf.to_container(cfg, resolve=True), exit_on_error=True)  # bad settings: one line
-    max_steps = episode_limit(cfg.env.name, cfg.env.max_episode_steps)  # null: the env's registered limit
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
-    run_folder = RunFolder.claim(run_dir, OmegaConf.to_container(cfg, resolve=True),  # one writer, one config
-                                 allow_config_change=cfg.checkpoint.allow_config_change)
-    device = torch.device(cfg.device)
-    torch.manual_seed(cfg.seed)
-    if cfg.threads:
-        torch.set_num_threads(cfg.threads)
+    # bad settings end here in one line; one writer and one config per run folder; seeds and threads
+    run = start_run(OmegaConf.to_container(cfg, resolve=True), run_dir=HydraConfig.get().runtime.output_dir)
+    run_dir, device, max_steps = run.dir, run.device, run.max_steps
     vd = cfg.value_dice
 
     # ---- Expert transitions (with next states and terminal flags), in a buffer ---------------
@@ -115,7 +105,9 @@ def main(cfg: DictConfig) -> float:
                                init_random_frames=cfg.sac.init_random_frames, device=device)
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.start_updates_frames)
     bar = progress_bar(total=total, initial=frames, desc="ValueDICE", disable=not cfg.progress)
-    start, start_frames = time.perf_counter(), frames
+    recorder = RunRecorder(evaluator=evaluator, logger=logger, checkpointer=checkpointer, stateful=stateful,
+                           eval_interval=cfg.eval.interval, checkpoint_interval=cfg.checkpoint.interval,
+                           total_frames=total, frames=frames, bar=bar)
 
     # ---- The min-max game on expert and replay batches ----------------------------------------
     for data in collector:
@@ -129,17 +121,7 @@ def main(cfg: DictConfig) -> float:
             out = updater.step(batch)  # one backward of the summed loss_* terms, then both Adam steps
             metrics = {f"train/{k}": v for k, v in out.items()}  # the last update's values
 
-        if is_due(frames, cfg.eval.interval, data.numel(), total):
-            result, eval_metrics = evaluator.evaluate(frames)
-            metrics.update(eval_metrics)
-            bar.set_postfix(ret=f"{result.mean_return:.1f}")
-            log.info("frames %d: eval return %.2f +- %.2f", frames, result.mean_return, result.std_return)
-        if logger is not None:
-            metrics["train/fps"] = (frames - start_frames) / (time.perf_counter() - start)
-            for name, value in metrics.items():
-                logger.log_scalar(name, float(value), step=frames)
-        if is_due(frames, cfg.checkpoint.interval, data.numel(), total):
-            checkpointer.save(stateful, frames=frames)
+        recorder.record(frames, data.numel(), metrics)  # evaluate, log and checkpoint when due
         collector.update_policy_weights_()
     bar.close()
     if collector:
@@ -147,7 +129,7 @@ def main(cfg: DictConfig) -> float:
 
     final = finish_run(eval_env, actor, env_id=cfg.env.name, run_dir=run_dir, frames=frames,
                        episodes=cfg.eval.episodes, max_steps=max_steps)
-    run_folder.release()  # the next writer may take the folder
+    run.folder.release()  # the next writer may take the folder
     return final["eval_return"]
 
 
