@@ -116,8 +116,10 @@ def report(args: argparse.Namespace) -> None:
     lines += ["", f"Normalised score = (R - {ref.random_mean:.0f}) / ({ref.expert_mean:.0f} - {ref.random_mean:.0f}), "
               "the shipped expert's and the uniform policy's returns. Each run: `examples/ndi_sac.py` with the "
               f"overrides of its row (`{' '.join(PROTOCOL)}`, plus those in `curves/<run>/overrides.yaml`). "
-              "Runs ran two at a time, 1 thread each; returns do not depend on the load. A return near 1000 "
-              "with a small spread is the hopper standing still (its healthy bonus alone).", "",
+              "Runs ran two at a time, 1 thread each (at times beside the test suite or a third run); returns do not "
+              "depend on the load. From 2026-12-18 a run that reached 0.9 was stopped 30k env steps later, to free "
+              "its core for the next seed. A return near 1000 with a small spread is the hopper standing still "
+              "(its healthy bonus alone).", "",
               "Peak Q: the run's largest value estimate Q(s, pi(s)), read as minus SAC's actor loss "
               "(alpha log pi - Q). Every NDI reward is <= 0 (plus at most 0.005 of MI term) and the entropy "
               "bonus -alpha log pi averages at most alpha log 8 on Hopper's [-1, 1]^3 actions, so a true "
