@@ -137,7 +137,9 @@ def record_filtered_trajectories(
 
     Keyword Args:
         count: trajectories to keep.
-        demo_seed, max_steps, exploration: the base seed, the episode limit and 'deterministic' or 'random' actions.
+        demo_seed: the base seed (candidate ``i`` runs with ``demo_seed + i``).
+        max_steps: the episode limit.
+        exploration: ``"deterministic"`` (mean actions) or ``"random"`` (sampled ones).
         max_attempts: candidates to try before giving up.
         full_length: keep only trajectories that run all ``max_steps`` steps.
         min_return: keep only trajectories with at least this return (``None``: no bound).
