@@ -56,7 +56,7 @@ class ReplayBufferState:
 
     Keyword Args:
         directory: where the block files go (``None``: inside the checkpoint).
-        block_rows: rows per block file. Default 65536 (about 8-13 MB on Hopper).
+        block_rows: rows per block file. Default 65536.
 
     Examples:
         >>> import tempfile, torch
