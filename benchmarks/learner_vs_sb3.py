@@ -3,7 +3,8 @@
     # one run (resumable: re-run the same command after an interruption)
     python benchmarks/learner_vs_sb3.py run --impl ours --env Hopper-v5 --seed 0 --frames 300000 --out /root/learner
     python benchmarks/learner_vs_sb3.py run --impl sb3  --env Hopper-v5 --seed 0 --frames 300000 --out /root/learner
-    # the table, curves and Welch tests of every finished or partial run under --out
+    # copy the curves of every finished or partial run under --out into --results/curves/, then
+    # write the table, curves and Welch tests of all the curves there (earlier sessions' included)
     python benchmarks/learner_vs_sb3.py report /root/learner --results benchmarks/results/learner_vs_sb3
 
 Settings shared by both (issue 15's protocol): 1 torch thread, 1000 uniformly random frames
@@ -31,12 +32,15 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
+from committed_curves import copy_run_curves  # noqa: E402
 from sac_throughput import report_header  # noqa: E402
 
 from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
 from torchrl_ndi.sweeps.report import read_scalar_csv  # noqa: E402
 EVAL_INTERVAL, EVAL_EPISODES, RANDOM_FRAMES, CHECKPOINT_INTERVAL = 10_000, 5, 1000, 25_000
 CURVE = Path("logs") / "scalars" / "eval" / "return.csv"
+#: The scalars a report copies from each run folder (the first lists the run).
+COPIED = ("eval/return.csv", "train/alpha.csv", "eval/imitation_return.csv")
 
 
 def run_dir(out: Path, impl: str, env: str, seed: int, tag: str) -> Path:
@@ -113,8 +117,8 @@ def run_sb3(args: argparse.Namespace, folder: Path) -> None:
             atomic_write_text(json.dumps(state), state_path)  # last: it says the two above are complete
 
 
-def read_curve(folder: Path, name: Path = CURVE) -> dict[int, float]:
-    """``{step: value}`` of one logged scalar of a run folder."""
+def read_curve(folder: Path, name: str) -> dict[int, float]:
+    """``{step: value}`` of one scalar copied into a results folder (``folder/<name>``)."""
     return dict(zip(*read_scalar_csv(folder / name)))
 
 
@@ -122,29 +126,30 @@ def report(args: argparse.Namespace) -> None:
     """Mean [min, max] per implementation at each evaluation, Welch tests, and a curve plot per task."""
     from scipy import stats
 
-    out = Path(args.out_dir)
+    out = Path(args.out_dir) if args.out_dir else None
     results = Path(args.results)
     results.mkdir(parents=True, exist_ok=True)
     _, _, lines = report_header("Our SAC against Stable-Baselines3's SAC (issue 15)", "learner_vs_sb3.py", threads=1)
     lines += ["", "- `sb3`: Stable-Baselines3's SAC on the env's own reward",
               "- `ours`: the library's default SAC (`examples/train_expert.py`) on the env's own reward: the oracle",
-              "- `ndi-made` / `ndi-ebm`: NDI (`examples/ndi_sac.py` defaults) from 1 demonstration, the same SAC "
-              "settings and seed, evaluated on the env's own reward (a run folder linked in by hand; its command is "
-              "in `commands.txt`); `ndi-made-<variant>`: the same with one setting changed (`absorbing-perturbed`: "
-              "`reward.absorbing_reward=perturbed`; `bc-pretrain`: `bc_pretrain.epochs=100`; `scale-spread`: "
-              "`reward.scale=spread`), runs stopped where the session's time ran out",
-              "- on Hopper-v5 a return near 1000 with a small spread is the hopper standing still (its healthy bonus "
-              "alone gives 1000 per episode), so for NDI the mean over the curve is no measure of imitation"]
+              "- the curves are copies under `curves/<env>/<impl>/seed<N>/`; the seed-0 runs of 2026-12-16 (to "
+              "210k and 240k steps, and NDI runs beside them) were reported before copies were kept: their table "
+              "is in this file's history at commit 3fedef2"]
     lines += ["", "Each run's command is in `commands.txt`; the protocol is the docstring of "
               "`benchmarks/learner_vs_sb3.py`. Runs of one table ran side by side on the same machine, 1 thread "
               "each, beside other jobs; returns do not depend on the load, wall times do.", ""]
+    # copy every run's curves into the results folder, then read only the copies: runs of earlier
+    # sessions (whose folders are gone) stay in the table beside the ones just copied
+    curves_root = results / "curves"
+    for seed_dir in sorted(out.glob("*/*/seed*")) if out is not None else []:
+        copy_run_curves(seed_dir, curves_root / seed_dir.relative_to(out), COPIED, extra_files=("command.txt",))
     commands = []
-    for env_dir in sorted(p for p in out.iterdir() if p.is_dir()):
+    for env_dir in sorted(p for p in curves_root.iterdir() if p.is_dir()) if curves_root.is_dir() else []:
         impls, folders = {}, {}
         for impl_dir in sorted(p for p in env_dir.iterdir() if p.is_dir()):
             seeds = {}
             for seed_dir in sorted(impl_dir.glob("seed*")):
-                curve = read_curve(seed_dir)
+                curve = read_curve(seed_dir, COPIED[0])
                 if curve:
                     seeds[seed_dir.name] = curve
                     folders.setdefault(impl_dir.name, {})[seed_dir.name] = seed_dir
@@ -184,11 +189,11 @@ def report(args: argparse.Namespace) -> None:
                     line += f"; t = {t.statistic:.2f}, p = {t.pvalue:.3f}"
                 lines.append(line)
         lines.append("")
-        for scalar, what in ((Path("train/alpha.csv"), "SAC's learned temperature, the last value logged at or "
+        for scalar, what in (("train/alpha.csv", "SAC's learned temperature, the last value logged at or "
                               "before each evaluation"),
-                             (Path("eval/imitation_return.csv"), "the imitation reward's return of the evaluation "
+                             ("eval/imitation_return.csv", "the imitation reward's return of the evaluation "
                               "episodes (NDI runs)")):
-            lines += _scalar_table(folders, Path("logs") / "scalars" / scalar, what, steps)
+            lines += _scalar_table(folders, scalar, what, steps)
         _plot(impls, env_dir.name, results / f"{env_dir.name}.png")
         lines += [f"![{env_dir.name}]({env_dir.name}.png)", ""]
     atomic_write_text("\n".join(commands) + "\n", results / "commands.txt")
@@ -196,14 +201,14 @@ def report(args: argparse.Namespace) -> None:
     print("\n".join(lines))
 
 
-def _scalar_table(folders: dict[str, dict[str, Path]], name: Path, what: str, steps: list[int]) -> list[str]:
+def _scalar_table(folders: dict[str, dict[str, Path]], name: str, what: str, steps: list[int]) -> list[str]:
     """A table of one logged scalar at the evaluation steps, for the runs that logged it (one column a run)."""
     runs = {f"{impl} {seed}": read_curve(folder, name) for impl, seeds in folders.items()
             for seed, folder in seeds.items()}
     runs = {k: v for k, v in runs.items() if v}
     if not runs:
         return []
-    lines = [f"`{name.as_posix()}`: {what}.", "", "| env steps | " + " | ".join(runs) + " |",
+    lines = [f"`{name}`: {what}.", "", "| env steps | " + " | ".join(runs) + " |",
              "|---|" + "---|" * len(runs)]
     for step in steps:
         cells = []
@@ -246,7 +251,7 @@ def main() -> None:
     r.add_argument("--tag", default="", help="a name for a variant (with --override)")
     r.add_argument("--override", nargs="*", default=[], help="extra Hydra overrides for --impl ours")
     s = sub.add_parser("report")
-    s.add_argument("out_dir")
+    s.add_argument("out_dir", nargs="?", default="", help="folder of the runs (omit to report the committed curves only)")
     s.add_argument("--results", default=str(ROOT / "benchmarks" / "results" / "learner_vs_sb3"))
     args = p.parse_args()
     if args.command == "report":

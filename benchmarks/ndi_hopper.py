@@ -20,12 +20,12 @@ from __future__ import annotations
 
 import argparse
 import shlex
-import shutil
 import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
+from committed_curves import copy_run_curves  # noqa: E402
 from sac_throughput import report_header  # noqa: E402
 
 from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
@@ -86,15 +86,8 @@ def report(args: argparse.Namespace) -> None:
     runs = _runs(out, args.env)
     for (variant, model), seeds in runs.items():
         for seed, run in seeds.items():
-            dest = results / "curves" / f"{variant}_{model}_seed{seed}"
-            for name in CURVES:
-                src = run / "logs" / "scalars" / name
-                if src.exists():
-                    (dest / name).parent.mkdir(parents=True, exist_ok=True)
-                    shutil.copyfile(src, dest / name)
-            cmd = run / ".hydra" / "overrides.yaml"
-            if cmd.exists():
-                shutil.copyfile(cmd, dest / "overrides.yaml")
+            copy_run_curves(run, results / "curves" / f"{variant}_{model}_seed{seed}", CURVES,
+                            extra_files=(".hydra/overrides.yaml",))
     # the table reads the committed copies, so runs of earlier sessions (whose folders are gone)
     # stay in it beside the ones just copied
     curves: dict[tuple[str, str], dict[int, dict[int, float]]] = {}
