@@ -37,8 +37,7 @@ def main(cfg: DictConfig) -> float:
         torch.set_num_threads(cfg.threads)
 
     # ---- Demonstrations and the policy ---------------------------------------------------
-    demos = expert_demonstrations(cfg.env.name, num_trajectories=cfg.demonstrations.num_trajectories,
-                                  seed=cfg.seed, path=cfg.demonstrations.path).to(device)
+    demos = expert_demonstrations(cfg.env.name, seed=cfg.seed, **cfg.demonstrations).to(device)
     env = make_env(cfg.env.name, device=device, seed=cfg.seed + 10_000)
     standardizer = Standardizer.from_data(demos["observation"]) if cfg.bc.standardize_observations else None
     actor = make_sac_actor(env.observation_spec["observation"], env.action_spec,

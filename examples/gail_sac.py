@@ -51,8 +51,7 @@ def main(cfg: DictConfig) -> float:
     run_dir, device, max_steps = run.dir, run.device, run.max_steps
 
     # ---- Expert demonstrations, in a buffer the discriminator samples from ------------------
-    demos = expert_demonstrations(cfg.env.name, num_trajectories=cfg.demonstrations.num_trajectories,
-                                  seed=cfg.seed, path=cfg.demonstrations.path).to(device)
+    demos = expert_demonstrations(cfg.env.name, seed=cfg.seed, **cfg.demonstrations).to(device)
     obs_dim, act_dim = demos["observation"].shape[-1], demos["action"].shape[-1]
     expert_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(demos.shape[0], device=device),
                                            batch_size=cfg.sac.batch_size)

@@ -53,10 +53,7 @@ def main(cfg: DictConfig) -> float:
     run_dir, device, max_steps = run.dir, run.device, run.max_steps
 
     # ---- Expert demonstrations, sub-sampled by seed as in the paper's protocol -------------
-    demos = expert_demonstrations(
-        cfg.env.name, num_trajectories=cfg.demonstrations.num_trajectories,
-        seed=cfg.seed, path=cfg.demonstrations.path,
-    ).to(device)
+    demos = expert_demonstrations(cfg.env.name, seed=cfg.seed, **cfg.demonstrations).to(device)
     obs_dim, act_dim = demos["observation"].shape[-1], demos["action"].shape[-1]
 
     # ---- Phase 1: fit the predictor to the frozen random target on expert pairs ------------

@@ -55,8 +55,7 @@ def main(cfg: DictConfig) -> float:
     vd = cfg.value_dice
 
     # ---- Expert transitions (with next states and terminal flags), in a buffer ---------------
-    demos = expert_demonstrations(cfg.env.name, num_trajectories=cfg.demonstrations.num_trajectories,
-                                  seed=cfg.seed, path=cfg.demonstrations.path).to(device)
+    demos = expert_demonstrations(cfg.env.name, seed=cfg.seed, **cfg.demonstrations).to(device)
     obs_dim, act_dim = demos["observation"].shape[-1], demos["action"].shape[-1]
     expert_keys = ["observation", "action", ("next", "observation"), ("next", "terminated")]
     expert_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(demos.shape[0], device=device),

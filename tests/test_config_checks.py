@@ -65,6 +65,16 @@ def test_env_preset_names_a_task_with_a_shipped_expert():
         assert name in available_experts() or name.startswith("torchrl_ndi/"), (preset, name)
 
 
+def test_demonstration_sources_compose():
+    default = _compose("ndi_sac")["demonstrations"]
+    assert default == {"source": "auto", "path": None, "dataset_id": None, "reader": "auto", "num_trajectories": 1}
+    minari = _compose("gail_sac", ["demonstrations=minari", "demonstrations.dataset_id=mujoco/hopper/expert-v0"])
+    assert minari["demonstrations"]["source"] == "minari"
+    check_config(minari)
+    with pytest.raises(ConfigError, match="dataset_id must be set"):
+        check_config(_compose("bc", ["demonstrations=minari"]))
+
+
 def test_overrides_beat_presets_and_shared_blocks():
     config = _compose("ndi_sac", ["env=hopper", "sac.total_frames=5000", "logger=tensorboard", "eval.episodes=3"])
     assert config["env"]["name"] == "Hopper-v5" and config["sac"]["total_frames"] == 5000
@@ -90,6 +100,9 @@ def test_overrides_beat_presets_and_shared_blocks():
     ({"density": {"epochs": True}}, "density.epochs=True: must be an integer > 0 (got a bool)"),
     ({"reward": {"scale": "wide"}}, "reward.scale='wide': must be a number > 0 or 'spread'"),
     ({"sac": {"utd_ratio": float("nan")}}, "sac.utd_ratio=nan"),
+    ({"demonstrations": {"source": "d4rl"}}, "demonstrations.source='d4rl': must be one of auto, file, expert, minari"),
+    ({"demonstrations": {"reader": "h5"}}, "demonstrations.reader='h5': must be one of torchrl, minari, auto"),
+    ({"demonstrations": {"dataset_id": "???"}}, "demonstrations.dataset_id must be set: it has no default"),
 ])
 def test_bad_settings_name_the_key(config, message):
     with pytest.raises(ConfigError) as err:

@@ -4,6 +4,7 @@
     torchrl-ndi evaluate runs/ndi_sac/Hopper-v5/made_seed1 --episodes 10
     torchrl-ndi sweep benchmarks/tiers/smoke.yaml --out runs/sweeps/smoke --parallel 2
     torchrl-ndi report runs/sweeps/smoke
+    torchrl-ndi export-minari Hopper-v5 --root ~/.minari/datasets   # the shipped demonstrations as a Minari dataset
 
 ``train`` runs the method's example script (they stay the readable, top-to-bottom source of each
 method), so it needs the repository's ``examples/`` folder: the checkout this package was
@@ -50,6 +51,17 @@ def _evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _export_minari(args: argparse.Namespace) -> int:
+    from torchrl_ndi.experts import available_experts, export_minari
+
+    if args.env_id not in available_experts():
+        sys.stderr.write(f"error: no shipped expert for {args.env_id!r}; experts exist for {available_experts()}.\n")
+        return 2
+    folder = export_minari(args.env_id, root=args.root, dataset_id=args.dataset_id)
+    print(json.dumps({"env": args.env_id, "dataset_dir": str(folder)}, indent=1))
+    return 0
+
+
 def _sweeps(argv: list[str]) -> int:
     from torchrl_ndi.sweeps.__main__ import main as sweeps_main
 
@@ -75,13 +87,19 @@ def main(argv: list[str] | None = None) -> int:
     ev.add_argument("--seed", type=int, default=0, help="env and torch seed of the evaluation")
     ev.add_argument("--max-steps", type=int, default=None, help="episode limit (default: the env's registered one)")
     ev.add_argument("--device", default="cpu")
+    mx = sub.add_parser("export-minari", help="write a shipped expert's demonstrations as a Minari dataset")
+    mx.add_argument("env_id", help="a task with a shipped expert, e.g. Hopper-v5")
+    mx.add_argument("--root", default=None, help="Minari's datasets folder (default: $MINARI_DATASETS_PATH or "
+                    "~/.minari/datasets)")
+    mx.add_argument("--dataset-id", default=None, help="default: torchrl-ndi/<task>/expert-v0")
     sub.add_parser("sweep", help="run or resume a sweep (python -m torchrl_ndi.sweeps run ...)")
     sub.add_parser("report", help="write a sweep's report (python -m torchrl_ndi.sweeps report ...)")
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(message)s")
     if args.command == "evaluate" and args.episodes < 1:
         parser.error("--episodes must be >= 1")
-    return _train(args) if args.command == "train" else _evaluate(args)
+    commands = {"train": _train, "evaluate": _evaluate, "export-minari": _export_minari}
+    return commands[args.command](args)
 
 
 if __name__ == "__main__":

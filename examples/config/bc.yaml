@@ -2,13 +2,10 @@
 #   python examples/bc.py env=hopper demonstrations.num_trajectories=1
 defaults:
   - env: point_reach
+  - demonstrations: expert
   - logger: csv
   - runtime: default
   - _self_
-
-demonstrations:
-  path: null
-  num_trajectories: 1
 
 bc:
   loss_function: null     # null = negative log-likelihood of the tanh-Gaussian; mse | l1

@@ -1,16 +1,13 @@
 # GAIL with SAC (Ho & Ermon 2016; the paper's baseline, appendix B). Overrides as in ndi_sac.yaml.
 defaults:
   - env: point_reach
+  - demonstrations: expert
   - sac: continuous
   - eval: periodic
   - logger: csv
   - checkpoint: resumable
   - runtime: default
   - _self_
-
-demonstrations:
-  path: null
-  num_trajectories: 1
 
 discriminator:
   hidden_sizes: [256, 256]    # appendix B: two layers of 256

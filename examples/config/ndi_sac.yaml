@@ -4,16 +4,13 @@
 #   python examples/ndi_sac.py env=hopper            # Hopper-v5, 1000-step episodes, 1M env steps
 defaults:
   - env: point_reach
+  - demonstrations: expert
   - sac: continuous
   - eval: periodic
   - logger: csv
   - checkpoint: resumable
   - runtime: default
   - _self_
-
-demonstrations:
-  path: null            # a file from torchrl_ndi.data.save_demonstrations; null = built-in expert
-  num_trajectories: 1   # the paper uses 1, 4, 10, 25; sub-sampled by `seed`
 
 density:
   model: made           # made | ebm

@@ -1,16 +1,13 @@
 # Random Expert Distillation with SAC (Wang et al. 2019; the paper's baseline, appendix B).
 defaults:
   - env: point_reach
+  - demonstrations: expert
   - sac: continuous
   - eval: periodic
   - logger: csv
   - checkpoint: resumable
   - runtime: default
   - _self_
-
-demonstrations:
-  path: null
-  num_trajectories: 1
 
 red:
   hidden_sizes: [256, 256]

@@ -4,15 +4,12 @@
 #   python examples/value_dice.py env=hopper sac.total_frames=100000
 defaults:
   - env: point_reach
+  - demonstrations: expert
   - eval: periodic
   - logger: csv
   - checkpoint: resumable
   - runtime: default
   - _self_
-
-demonstrations:
-  path: null
-  num_trajectories: 1         # the public code's run_experiments.sh: 1 trajectory
 
 value_dice:
   nu_hidden_sizes: [256, 256] # hidden_size=256, two ReLU layers, orthogonal init, no output bias

@@ -1,4 +1,4 @@
-"""Demonstrations: validation, sub-sampling by seed, saving, recording, and replay beside the agent's data."""
+"""Demonstrations: validation, sub-sampling by seed, saving, Minari datasets, recording, and replay beside the agent's data."""
 from torchrl_ndi.data.collection import collect_demonstrations
 from torchrl_ndi.data.demonstrations import (
     TRAJECTORY_KEY,
@@ -9,15 +9,25 @@ from torchrl_ndi.data.demonstrations import (
     validate_transitions,
 )
 from torchrl_ndi.data.expert_replay import ExpertReplayMix
+from torchrl_ndi.data.minari_format import (
+    MinariReader,
+    load_minari_demonstrations,
+    minari_datasets_root,
+    save_minari_dataset,
+)
 from torchrl_ndi.data.perturbation import perturb_pairs
 
 __all__ = [
     "TRAJECTORY_KEY",
     "ExpertReplayMix",
+    "MinariReader",
     "collect_demonstrations",
     "load_demonstrations",
+    "load_minari_demonstrations",
+    "minari_datasets_root",
     "perturb_pairs",
     "save_demonstrations",
+    "save_minari_dataset",
     "select_trajectories",
     "tensors_sha256",
     "validate_transitions",

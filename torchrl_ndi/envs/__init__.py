@@ -16,9 +16,9 @@ from torchrl_ndi.envs.room_world import (
 )
 
 if POINT_REACH_ID not in gym.registry:
-    gym.register(id=POINT_REACH_ID, entry_point=PointReachEnv, max_episode_steps=50)
+    gym.register(id=POINT_REACH_ID, entry_point="torchrl_ndi.envs.point_reach:PointReachEnv", max_episode_steps=50)
 if ROOM_WORLD_ID not in gym.registry:
-    gym.register(id=ROOM_WORLD_ID, entry_point=RoomWorldEnv, max_episode_steps=100)
+    gym.register(id=ROOM_WORLD_ID, entry_point="torchrl_ndi.envs.room_world:RoomWorldEnv", max_episode_steps=100)
 
 from torchrl_ndi.envs.factory import episode_limit, make_env  # noqa: E402
 

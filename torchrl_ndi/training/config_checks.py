@@ -10,6 +10,8 @@ from typing import Any
 
 import torch
 
+from torchrl_ndi.data.minari_format import MinariReader
+from torchrl_ndi.experts.sources import DEMONSTRATION_SOURCES
 from torchrl_ndi.training.run_folder import flatten_config
 
 __all__ = ["ConfigError", "check_config", "CONFIG_RULES"]
@@ -81,6 +83,9 @@ CONFIG_RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
     (r"(^|\.)tau$", _unit_interval, "a number in (0, 1]"),
     (r"(^|\.)[a-z_]*hidden_sizes$", _sizes, "a non-empty list of integers > 0, e.g. [256,256]"),
     (r"^reward\.scale$", _scale, "a number > 0 or 'spread'"),
+    (r"^demonstrations\.source$", lambda v: v in DEMONSTRATION_SOURCES, f"one of {', '.join(DEMONSTRATION_SOURCES)}"),
+    (r"^demonstrations\.reader$", lambda v: v in [r.value for r in MinariReader],
+     f"one of {', '.join(r.value for r in MinariReader)}"),
 )
 
 
@@ -132,6 +137,8 @@ def check_config(config: Mapping[str, Any], *, rules=CONFIG_RULES, exit_on_error
             continue
         if value is None:
             continue
+        if value == "???":  # OmegaConf's mandatory value, left unset
+            raise ConfigError(f"{key} must be set: it has no default (add {key}=... to the command line)")
         for pattern, test, what in rules:
             if re.search(pattern, key):
                 if not test(value):
