@@ -6,8 +6,9 @@
 There is no env reward. SAC's entropy bonus is the SAELBO's ``r_pi`` (its temperature learned,
 as in NDI); ``MIReward`` adds ``lambda_f * r_f`` with the same fixed Gaussian-kernel critic
 NDI uses, scored on every replay batch. After training, the stochastic policy runs
-``eval.episodes`` episodes of 100 steps and the script writes how many of the ten rooms
-each one entered to ``results.json``.
+``eval.episodes`` episodes of 100 steps and the script writes how many rooms each one
+entered (the start room counted, as Table 4 does; and the ten side rooms alone) to
+``results.json``, with the cells it visited.
 """
 from __future__ import annotations
 
@@ -46,11 +47,19 @@ def main(cfg: DictConfig) -> float:
     if cfg.env.name != ROOM_WORLD_ID:
         raise ValueError(f"room_world.py runs {ROOM_WORLD_ID} only, got env.name={cfg.env.name!r}.")
 
-    # ---- The MI reward: NDI's fixed critic, standardised on the grid's free cells -------------
+    # ---- The MI reward: a fixed Gaussian-kernel critic on the grid's cells ---------------------
+    # density_ratio: the optimal NWJ critic of a uniform occupancy of the grid, so r_f charges how
+    # crowded the policy's recent occupancy is relative to uniform; unit: NDI's MuJoCo critic
+    # (offset 1, states in the marginals' own units), whose r_f is bounded by 2 gamma
     cells = torch.as_tensor(RoomWorldEnv().free_cells, device=device)
-    critic = GaussianKernelCritic(2, bandwidth=cfg.reward.bandwidth).to(device)
-    critic.fit_standardization(cells)
-    mi_reward = MIReward(critic, lambda_f=cfg.reward.lambda_f, gamma=cfg.sac.gamma)
+    if cfg.reward.critic == "density_ratio":
+        critic = GaussianKernelCritic.density_ratio_on_grid(cells, bandwidth=cfg.reward.bandwidth).to(device)
+        standardization = "critic"
+    elif cfg.reward.critic == "unit":
+        critic, standardization = GaussianKernelCritic(2, bandwidth=cfg.reward.bandwidth).to(device), "marginals"
+    else:
+        raise ValueError(f"reward.critic must be density_ratio or unit, got {cfg.reward.critic!r}.")
+    mi_reward = MIReward(critic, lambda_f=cfg.reward.lambda_f, gamma=cfg.sac.gamma, standardization=standardization)
 
     # ---- Env, discrete SAC agent, replay buffer scored at sample time -------------------------
     train_env = make_env(ROOM_WORLD_ID, device=device, seed=cfg.seed)
@@ -100,14 +109,18 @@ def main(cfg: DictConfig) -> float:
 
     # ---- How many rooms the stochastic policy visits in 100 steps --------------------------------
     with set_exploration_type(ExplorationType.RANDOM), torch.no_grad():
-        visited = []
+        visited, side, occupancy = [], [], {}
         for _ in range(cfg.eval.episodes):
             episode = eval_env.rollout(EPISODE_STEPS, actor)
             positions = torch.cat([episode["observation"][:1], episode["next", "observation"]]).cpu()
             visited.append(rooms_visited(positions))
+            side.append(rooms_visited(positions, count_start_room=False))
+            for x, y in positions.round().long().tolist():
+                occupancy[f"{x},{y}"] = occupancy.get(f"{x},{y}", 0) + 1
     visited_t = torch.tensor(visited, dtype=torch.float32)
     result = {"lambda_f": float(cfg.reward.lambda_f), "seed": int(cfg.seed), "frames": frames,
-              "rooms_visited_mean": visited_t.mean().item(), "rooms_visited": visited}
+              "critic": cfg.reward.critic, "rooms_visited_mean": visited_t.mean().item(), "rooms_visited": visited,
+              "side_rooms_visited_mean": sum(side) / len(side), "occupancy": occupancy}
     atomic_write_text(json.dumps(result, indent=2), run_dir / "results.json")
     # the sweep runner's common result file; this task's score is the rooms visited
     atomic_torch_save({"actor": actor.state_dict(), "frames": frames, "eval_return": result["rooms_visited_mean"],

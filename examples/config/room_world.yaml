@@ -7,9 +7,12 @@ env:
 
 reward:
   lambda_f: 0.01             # the paper sweeps 0, 0.01, 0.1, 1
-  bandwidth: 0.5             # GaussianKernelCritic width, in standard deviations of the free cells
-                             # (0.5 std is about 5 cells along the pathway, 1.7 across it); at 0.1 the
-                             # critic's first term pays so much for staying put that no lambda_f helped
+  critic: density_ratio      # density_ratio: GaussianKernelCritic.density_ratio_on_grid, r_f charges the
+                             # crowding of the recent occupancy relative to a uniform one (so lambda_f
+                             # weighs a ratio against the entropy, log 4 at most); unit: the MuJoCo critic
+                             # (offset 1, marginals' units), r_f bounded by 2 gamma
+  bandwidth: 0.5             # kernel width: density_ratio in cells per sqrt(2) (0.71 cells, one move);
+                             # unit in standard deviations of the marginals
 sac:                         # TorchRL's DiscreteSACLoss
   fixed_alpha: 1.0           # entropy weight 1, as in the SAELBO H(pi) + lambda_f (MI term); null = learned
   total_frames: 20000

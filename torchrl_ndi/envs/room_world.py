@@ -1,9 +1,15 @@
 """Room World (Kim et al., NeurIPS 2021, appendix C.1, Figure 2): does the SAELBO spread the occupancy?
 
-A start room is joined by one narrow pathway to ten 5 x 5 rooms. The agent moves up, down,
-left or right for 100 steps; there is no reward. Maximising policy entropy alone gives a
-near-uniform random walk that seldom leaves the start room; the SAELBO's MI term also asks
-the occupancy to spread, so it should visit more rooms (Table 4).
+A start room sits in the middle of a narrow pathway that leads, left and right, past ten 5 x 5
+rooms, each entered through a one-cell doorway. The agent moves up, down, left or right for
+100 steps; there is no reward. Maximising policy entropy alone gives a near-uniform random walk
+that seldom gets far from the start room; the SAELBO's MI term also asks the occupancy to
+spread, so it should visit more rooms (Table 4).
+
+The layout is calibrated on the paper's random row: a uniform random policy visits 1.3 +- 0.3
+rooms in 100 steps there, counting the start room (its expert row, 10, counts the ten rooms the
+expert was sent to). Here the uniform policy visits 1.23 rooms on average (4000 episodes)
+counting the start room, 0.23 beside it (``benchmarks/results/room_world_table4.md``).
 """
 from __future__ import annotations
 
@@ -13,15 +19,19 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-__all__ = ["RoomWorldEnv", "ROOM_WORLD_ID", "room_world_layout", "room_world_expert_actions", "rooms_visited"]
+__all__ = ["RoomWorldEnv", "ROOM_WORLD_ID", "room_world_layout", "room_world_expert_actions", "rooms_visited",
+           "ROOM_WORLD_ROOMS"]
 
 ROOM_WORLD_ID = "torchrl_ndi/RoomWorld-v0"
 
 # actions: 0 up (+y), 1 down (-y), 2 left (-x), 3 right (+x)
 _MOVES = np.array([[0, 1], [0, -1], [-1, 0], [1, 0]], dtype=np.int64)
-_ROOM = 5
-_ROOMS_PER_SIDE = 5
-_HALLWAY_Y = 2
+_ROOM = 5                 # rooms are 5 x 5 (the paper's Figure 2)
+_HALLWAY_Y = 2            # the pathway runs along the start room's middle row
+_FIRST_DOOR = 3           # pathway cells between the start room and the first doorway column
+_DOOR_SPACING = _ROOM + 1  # doorway columns one room width plus a wall apart
+#: The rooms' count of Table 4's metric: the start room and the ten side rooms.
+ROOM_WORLD_ROOMS = 11
 
 
 @lru_cache(maxsize=1)
@@ -30,44 +40,54 @@ def _cell_rooms() -> dict[tuple[int, int], int]:
 
 
 def room_world_layout() -> tuple[dict[tuple[int, int], int], tuple[int, int], dict[int, tuple[int, int]]]:
-    """The grid: ``{cell: room id}``, the start cell, and each room's door cell on the pathway.
+    """The grid: ``{cell: room id}``, the start cell, and each room's doorway column on the pathway.
 
-    Room ``0`` is the start room ``[0, 4] x [0, 4]``; the pathway (id ``-1``) is the row
-    ``y = 2`` from ``x = 5`` to the last door; rooms ``1..5`` sit above it and ``6..10`` below,
-    each ``5 x 5``, one column apart, reached through a one-cell doorway (id ``-1``) from the
-    pathway. Every other cell is wall.
+    Room ``0`` is the start room ``[0, 4] x [0, 4]``. The pathway (id ``-1``) is the row
+    ``y = 2`` on both sides of it, from ``x = -16`` to ``x = 20``. Its doorway columns are
+    ``x = 8, 14, 20`` on the right and ``x = -4, -10, -16`` on the left; at the nearer two of each
+    side a room lies above and one below the pathway, at the farthest one above only, so rooms
+    ``1..5`` are on the right and ``6..10`` on the left (nearest first). A room is ``5 x 5``,
+    centred on its doorway column, joined to the pathway by a one-cell doorway (id ``-1``) at
+    ``y = 3`` or ``y = 1``. Every other cell is wall; no room touches another or the start room.
     """
     cells: dict[tuple[int, int], int] = {}
     for x in range(_ROOM):
         for y in range(_ROOM):
             cells[(x, y)] = 0
     doors: dict[int, tuple[int, int]] = {}
-    for k in range(_ROOMS_PER_SIDE):
-        x0 = _ROOM + 1 + (_ROOM + 1) * k  # rooms at x in [6 + 6k, 10 + 6k]
-        door_x = x0 + _ROOM // 2
-        for room, y0, door_y in ((1 + k, _HALLWAY_Y + 2, _HALLWAY_Y + 1),
-                                 (1 + _ROOMS_PER_SIDE + k, _HALLWAY_Y - 2 - (_ROOM - 1), _HALLWAY_Y - 1)):
-            for x in range(x0, x0 + _ROOM):
-                for y in range(y0, y0 + _ROOM):
-                    cells[(x, y)] = room
-            cells[(door_x, door_y)] = -1
-            doors[room] = (door_x, _HALLWAY_Y)
-    last = max(x for x, _ in doors.values())
-    for x in range(_ROOM, last + 1):
-        cells[(x, _HALLWAY_Y)] = -1
+    room = 1
+    for side in (1, -1):  # right, then left
+        columns = [(_ROOM - 1 + _FIRST_DOOR + 1 + _DOOR_SPACING * k) if side > 0 else (-1 - _FIRST_DOOR - _DOOR_SPACING * k)
+                   for k in range(3)]
+        for k, door_x in enumerate(columns):
+            for up in ((True, False) if k < 2 else (True,)):
+                door_y = _HALLWAY_Y + 1 if up else _HALLWAY_Y - 1
+                y0 = door_y + 1 if up else door_y - _ROOM
+                for x in range(door_x - _ROOM // 2, door_x + _ROOM // 2 + 1):
+                    for y in range(y0, y0 + _ROOM):
+                        cells[(x, y)] = room
+                cells[(door_x, door_y)] = -1
+                doors[room] = (door_x, _HALLWAY_Y)
+                room += 1
+        end = columns[-1]
+        for x in (range(_ROOM, end + 1) if side > 0 else range(end, 0)):
+            cells[(x, _HALLWAY_Y)] = -1
     return cells, (_ROOM // 2, _ROOM // 2), doors
 
 
-def rooms_visited(positions) -> int:
-    """How many of the ten rooms a sequence of ``(x, y)`` cells enters (Table 4's metric).
+def rooms_visited(positions, *, count_start_room: bool = True) -> int:
+    """How many rooms a sequence of ``(x, y)`` cells enters (Table 4's metric).
 
-    The start room and the pathway do not count. ``positions`` is any ``[T, 2]`` array-like
-    (e.g. an episode's observations and next observations); a cell that is not free is an
-    error, not a silent zero.
+    The start room counts (as the paper's random row, 1.3 rooms, implies) unless
+    ``count_start_room=False``; the pathway and doorways never do. ``positions`` is any
+    ``[T, 2]`` array-like (e.g. an episode's observations and next observations); a cell that
+    is not free is an error, not a silent zero.
 
     Examples:
         >>> from torchrl_ndi.envs import rooms_visited
         >>> rooms_visited([[2, 2], [8, 2], [8, 3], [8, 4]])
+        2
+        >>> rooms_visited([[2, 2], [8, 2], [8, 3], [8, 4]], count_start_room=False)
         1
     """
     cells = _cell_rooms()  # built once: the metric runs on every collected batch
@@ -76,15 +96,15 @@ def rooms_visited(positions) -> int:
         key = (int(round(x)), int(round(y)))
         if key not in cells:
             raise ValueError(f"{key} is not a free cell of Room World.")
-        if cells[key] > 0:
+        if cells[key] > 0 or (count_start_room and cells[key] == 0):
             rooms.add(cells[key])
     return len(rooms)
 
 
 def room_world_expert_actions() -> list[int]:
-    """An expert that visits all ten rooms: along the pathway, one step into each room and back.
+    """An expert that visits all ten rooms: right along the pathway, one step into each room, then left.
 
-    68 steps; the rest of the 100-step episode it stays in the last room (moving into a wall).
+    92 steps; the rest of the 100-step episode it stays in the last room (moving into a wall).
     """
     cells, start, doors = room_world_layout()
     actions: list[int] = []
@@ -97,14 +117,18 @@ def room_world_expert_actions() -> list[int]:
             pos = pos + _MOVES[action]
             assert tuple(pos) in cells, "the scripted expert walked into a wall"
 
-    walk(3, int(doors[1][0] - pos[0]))  # to the first pair of doors
-    for k in range(_ROOMS_PER_SIDE):
-        if k > 0:
-            walk(3, int(doors[1 + k][0] - pos[0]))
+    columns = []  # (doorway column, rooms at it), right side then left, nearest first
+    for side_rooms in (range(1, 6), range(6, 11)):
+        for x in dict.fromkeys(doors[r][0] for r in side_rooms):
+            columns.append((x, sum(doors[r][0] == x for r in side_rooms)))
+    for k, (door_x, rooms_here) in enumerate(columns):
+        walk(3 if door_x > pos[0] else 2, abs(int(door_x - pos[0])))  # along the pathway (the start cell is on it)
         walk(0, 2)  # doorway, then into the room above
-        walk(1, 4)  # back to the pathway, doorway, into the room below
-        if k < _ROOMS_PER_SIDE - 1:
-            walk(0, 2)  # back to the pathway
+        if k == len(columns) - 1:
+            break  # the last room: stay
+        if rooms_here == 2:
+            walk(1, 4)  # back through the pathway into the room below
+        walk(0 if rooms_here == 2 else 1, 2)  # back to the pathway
     return actions
 
 
@@ -115,8 +139,8 @@ class RoomWorldEnv(gym.Env):
     * Action: ``Discrete(4)``: up, down, left, right; a move into a wall leaves it in place.
     * Reward: always ``0`` (the task is the occupancy itself).
     * Start: the centre of the start room. Truncation after 100 steps (the registration).
-    * ``info["rooms_visited"]``: how many of the ten rooms the episode has entered so far
-      (the start room and the pathway do not count), Table 4's metric.
+    * ``info["rooms_visited"]``: how many rooms the episode has entered so far, the start room
+      included (Table 4's metric, at most 11); ``info["side_rooms_visited"]``: the ten others only.
     """
 
     metadata = {"render_modes": []}
@@ -138,12 +162,13 @@ class RoomWorldEnv(gym.Env):
         return np.array(sorted(self._cells), dtype=np.float32)
 
     def _info(self) -> dict:
-        return {"rooms_visited": len(self._visited)}
+        side = len(self._visited - {0})
+        return {"rooms_visited": len(self._visited), "side_rooms_visited": side}
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         self._pos = np.array(self._start)
-        self._visited = set()
+        self._visited = {0}  # it starts in the start room
         return self._pos.astype(np.float32), self._info()
 
     def step(self, action):
@@ -153,6 +178,6 @@ class RoomWorldEnv(gym.Env):
         if tuple(target) in self._cells:
             self._pos = target
         room = self._cells[tuple(self._pos)]
-        if room > 0:
+        if room >= 0:
             self._visited.add(room)
         return self._pos.astype(np.float32), 0.0, False, False, self._info()

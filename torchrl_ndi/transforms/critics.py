@@ -1,6 +1,8 @@
 """Critics ``f(s_t, s_{t+1})`` of the NWJ mutual-information bound used by NDI's MI reward."""
 from __future__ import annotations
 
+import math
+
 import torch
 from torch import nn
 
@@ -99,6 +101,51 @@ class GaussianKernelCritic(MICritic):
             raise ValueError(f"bandwidth must be > 0, got {bandwidth}.")
         self.bandwidth = float(bandwidth)
         self.offset = float(offset)
+
+    @classmethod
+    def density_ratio_on_grid(cls, cells: torch.Tensor, *, bandwidth: float = 0.5) -> GaussianKernelCritic:
+        """The fixed critic of a finite grid of states, scaled as a density ratio (Room World).
+
+        The optimal NWJ critic is ``f* = 1 + log p(s' | s) / p(s')``. This critic is that
+        ``f*`` for a policy whose moves spread like the kernel and whose occupancy is uniform
+        over the ``N`` free cells, the occupancy that maximises the occupancy entropy::
+
+            f(s, s') = 1 + log N + log kappa(s' - s),
+            kappa(d) = exp(-||d||^2 / (2 bandwidth^2 D)) / Z,
+
+        on raw cell coordinates (identity standardisation; use it with
+        ``MIReward(..., standardization="critic")``), ``Z`` normalising ``kappa`` over the integer
+        offsets. In the MI reward its marginal term is then ``-gamma`` times how crowded the
+        policy's occupancy is around a state relative to the uniform one (about ``-gamma`` for a
+        uniform occupancy, ``-gamma N / 25`` for one confined to a 5 x 5 room), so ``lambda_f``
+        weighs a crowding ratio against the policy entropy, whatever the grid's size; with
+        :class:`GaussianKernelCritic`'s default offset of 1 the term is bounded by ``2 gamma``
+        and ``lambda_f = 0.01`` could not matter beside an entropy of up to ``log 4``.
+
+        Args:
+            cells: every free cell, ``[N, D]`` (e.g. :attr:`~torchrl_ndi.envs.RoomWorldEnv.free_cells`).
+
+        Keyword Args:
+            bandwidth: kernel width, in cells per ``sqrt(D)`` (as in the constructor): ``0.5`` on a
+                2-D grid is a per-coordinate width of 0.71 cells, about one move. Default ``0.5``.
+
+        Examples:
+            >>> import torch
+            >>> from torchrl_ndi.transforms import GaussianKernelCritic
+            >>> cells = torch.tensor([[x, y] for x in range(10) for y in range(10)], dtype=torch.float32)
+            >>> f = GaussianKernelCritic.density_ratio_on_grid(cells)
+            >>> round(f.offset, 2)  # 1 + log 100 - log Z, Z = 3.14 for this bandwidth
+            4.46
+        """
+        if cells.ndim != 2 or cells.shape[0] < 2:
+            raise ValueError(f"cells must be [N, D] with N >= 2 free cells, got shape {tuple(cells.shape)}.")
+        critic = cls(cells.shape[-1], bandwidth=bandwidth)
+        dim = cells.shape[-1]
+        radius = int(math.ceil(8 * bandwidth * math.sqrt(dim)))
+        steps = torch.arange(-radius, radius + 1, dtype=torch.float64)
+        per_axis = torch.exp(-steps.pow(2) / (2 * bandwidth**2 * dim)).sum()  # kappa factorises over axes
+        critic.offset = 1.0 + math.log(cells.shape[0]) - dim * math.log(float(per_axis))
+        return critic
 
     def pairwise_standardized(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         sq = torch.cdist(x, y).pow(2)
