@@ -1,15 +1,27 @@
-"""Networks and factories shared by NDI and the baselines."""
-from torchrl_ndi.agents.discrete_sac import (
-    make_discrete_sac_actor,
-    make_discrete_sac_loss,
-    make_discrete_sac_qvalue,
-)
-from torchrl_ndi.agents.exploration import ModeActor, make_gaussian_exploration_policy
-from torchrl_ndi.agents.initialization import orthogonal_init_
-from torchrl_ndi.agents.matmul_dtype import MatmulDtypeChoice, default_matmul_dtype, parse_matmul_dtype
-from torchrl_ndi.agents.sac import make_sac_actor, make_sac_loss, make_sac_qvalue
-from torchrl_ndi.nn import Standardizer
-from torchrl_ndi.agents.state_action_mlp import StateActionMLP
-from torchrl_ndi.agents.tanh_normal_sampler import TanhNormalSampler
+"""SAC agents: the losses and target updaters of NDI's learner and of Room World's discrete learner.
 
-__all__ = ["make_discrete_sac_actor", "make_discrete_sac_qvalue", "make_discrete_sac_loss", "ModeActor", "make_gaussian_exploration_policy", "orthogonal_init_", "MatmulDtypeChoice", "default_matmul_dtype", "parse_matmul_dtype", "Standardizer", "StateActionMLP", "make_sac_actor", "make_sac_qvalue", "make_sac_loss", "TanhNormalSampler"]
+Their networks live in :mod:`torchrl_ndi.nn` and are re-exported here, so
+``from torchrl_ndi.agents import make_sac_actor, make_sac_qvalue, make_sac_loss`` builds a whole agent.
+"""
+from torchrl_ndi.agents.discrete_sac import make_discrete_sac_loss
+from torchrl_ndi.agents.sac import make_sac_loss
+from torchrl_ndi.nn import (
+    MatmulDtypeChoice,
+    ModeActor,
+    Standardizer,
+    StateActionMLP,
+    TanhNormalSampler,
+    default_matmul_dtype,
+    make_discrete_sac_actor,
+    make_discrete_sac_qvalue,
+    make_gaussian_exploration_policy,
+    make_sac_actor,
+    make_sac_qvalue,
+    orthogonal_init_,
+    parse_matmul_dtype,
+)
+
+__all__ = ["make_discrete_sac_actor", "make_discrete_sac_qvalue", "make_discrete_sac_loss", "ModeActor",
+           "make_gaussian_exploration_policy", "orthogonal_init_", "MatmulDtypeChoice", "default_matmul_dtype",
+           "parse_matmul_dtype", "Standardizer", "StateActionMLP", "make_sac_actor", "make_sac_qvalue", "make_sac_loss",
+           "TanhNormalSampler"]

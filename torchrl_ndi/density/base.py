@@ -143,14 +143,6 @@ class DensityModel(Standardized, nn.Module):
         return f"observation_dim={self.observation_dim}, action_dim={self.action_dim}"
 
 
-def check_hidden_sizes(hidden_sizes) -> tuple[int, ...]:
-    """Validates MLP widths: a non-empty sequence of positive ints."""
-    sizes = tuple(int(h) for h in hidden_sizes)
-    if not sizes or any(h < 1 for h in sizes):
-        raise ValueError(f"hidden_sizes must be a non-empty sequence of positive ints, got {tuple(hidden_sizes)}.")
-    return sizes
-
-
 def gaussian_log_prob(z: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
     """Element-wise log N(z; mean, exp(log_std)^2)."""
     return -0.5 * ((z - mean) * torch.exp(-log_std)) ** 2 - log_std - 0.5 * math.log(2 * math.pi)

@@ -10,7 +10,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from torchrl_ndi.density.base import DensityModel, check_hidden_sizes, gaussian_log_prob
+from torchrl_ndi.density.base import DensityModel, gaussian_log_prob
+from torchrl_ndi.nn.hidden_sizes import check_hidden_sizes
 from torchrl_ndi.density.layers import GainLinear, MaskedLinear, maybe_spectral_norm
 
 __all__ = ["MADE"]

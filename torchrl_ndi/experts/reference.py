@@ -5,6 +5,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 
 import torch
+from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_ndi.envs.factory import make_env
 from torchrl_ndi.envs.point_reach import POINT_REACH_ID, make_point_reach_expert
@@ -58,10 +59,11 @@ def reference_returns(env_id: str, *, episodes: int = 25) -> ReferenceReturns:
         return ReferenceReturns(env_id, m.expert_return_mean, m.expert_return_std, m.random_return_mean,
                                 m.random_return_std, m.evaluation_episodes, "manifest")
     if env_id == POINT_REACH_ID:
-        from torchrl_ndi.training.evaluation import evaluate_policy  # training imports experts
-
         env = make_env(env_id, seed=0)
-        expert = evaluate_policy(env, make_point_reach_expert(), num_episodes=episodes, max_steps=50).returns
+        policy = make_point_reach_expert()
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            expert = torch.tensor([env.rollout(50, policy, break_when_any_done=True).get(("next", "reward")).sum().item()
+                                   for _ in range(episodes)])
         with torch.random.fork_rng(devices=[]):  # random actions come from torch's global generator
             torch.manual_seed(0)
             rand = torch.tensor([env.rollout(50).get(("next", "reward")).sum().item() for _ in range(episodes)])

@@ -13,7 +13,7 @@ from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType
 from torchrl.modules import ProbabilisticActor
 
-from torchrl_ndi.agents.sac import make_sac_actor
+from torchrl_ndi.nn.sac_networks import make_sac_actor
 from torchrl_ndi.atomic_io import atomic_torch_save
 from torchrl_ndi.data.collection import collect_demonstrations
 from torchrl_ndi.data.demonstrations import (

@@ -1,6 +1,6 @@
 """Loss modules: density fitting (phase 1), the learned MI critic, and the baselines' losses."""
 from torchrl_ndi.objectives.density_nll import DensityNLLLoss
-from torchrl_ndi.agents.matmul_dtype import default_matmul_dtype
+from torchrl_ndi.nn.matmul_dtype import default_matmul_dtype
 from torchrl_ndi.objectives.fused_sac import FusedSACLoss
 from torchrl_ndi.objectives.gail import GAILDiscriminatorLoss
 from torchrl_ndi.objectives.gradient_penalty import interpolated_gradient_penalty

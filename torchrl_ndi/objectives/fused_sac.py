@@ -8,8 +8,8 @@ from torchrl.modules import MLP
 from torchrl.objectives import AUTO_LOSS_MASK_KEYS, SACLoss
 from torchrl.objectives.value import TD0Estimator
 
-from torchrl_ndi.agents.matmul_dtype import MatmulDtypeChoice
-from torchrl_ndi.agents.tanh_normal import flatten_layers, tanh_normal_actor_parts, tanh_normal_rsample
+from torchrl_ndi.nn.matmul_dtype import MatmulDtypeChoice
+from torchrl_ndi.nn.tanh_normal import flatten_layers, tanh_normal_actor_parts, tanh_normal_rsample
 
 __all__ = ["FusedSACLoss"]
 

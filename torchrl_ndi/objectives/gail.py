@@ -10,7 +10,7 @@ from tensordict.utils import NestedKey
 from torch.nn import functional as F
 from torchrl.objectives import LossModule
 
-from torchrl_ndi.agents.state_action_mlp import StateActionMLP
+from torchrl_ndi.nn.state_action_mlp import StateActionMLP
 from torchrl_ndi.objectives.gradient_penalty import interpolated_gradient_penalty
 from torchrl_ndi.objectives.state_action_loss import read_loss_input
 

@@ -9,7 +9,7 @@ from tensordict.nn import dispatch
 from tensordict.utils import NestedKey
 from torchrl.objectives import LossModule
 
-from torchrl_ndi.transforms.critics import MICritic
+from torchrl_ndi.nn.critics import MICritic
 
 __all__ = ["NWJCriticLoss"]
 

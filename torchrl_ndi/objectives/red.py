@@ -5,7 +5,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from tensordict.nn import dispatch
 
-from torchrl_ndi.agents.state_action_mlp import StateActionMLP
+from torchrl_ndi.nn.state_action_mlp import StateActionMLP
 from torchrl_ndi.objectives.state_action_loss import StateActionLoss
 
 __all__ = ["REDPredictorLoss"]

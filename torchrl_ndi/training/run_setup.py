@@ -9,7 +9,7 @@ from torchrl.collectors import Collector
 from torchrl.envs import EnvBase
 from torchrl.record.loggers import Logger, get_logger
 
-from torchrl_ndi.agents.tanh_normal_sampler import TanhNormalSampler
+from torchrl_ndi.nn.tanh_normal_sampler import TanhNormalSampler
 from torchrl_ndi.atomic_io import atomic_write_text
 from torchrl_ndi.training.checkpoint import Checkpointer
 from torchrl_ndi.training.run_folder import flatten_config

@@ -8,7 +8,7 @@ import torch
 from omegaconf import OmegaConf
 from torchrl.modules import ProbabilisticActor
 
-from torchrl_ndi.agents.sac import make_sac_actor
+from torchrl_ndi.nn.sac_networks import make_sac_actor
 from torchrl_ndi.nn import Standardizer
 from torchrl_ndi.envs.factory import make_env
 

@@ -8,7 +8,7 @@ from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torch.nn import functional as F
 
-from torchrl_ndi.agents.state_action_mlp import StateActionMLP
+from torchrl_ndi.nn.state_action_mlp import StateActionMLP
 from torchrl_ndi.transforms.reward_term import RewardMode, RewardTermTransform
 
 __all__ = ["DiscriminatorReward", "DiscriminatorRewardForm"]

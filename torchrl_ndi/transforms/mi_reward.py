@@ -8,7 +8,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 
-from torchrl_ndi.transforms.critics import MICritic
+from torchrl_ndi.nn.critics import MICritic
 from torchrl_ndi.transforms.reward_term import RewardMode, RewardTermTransform, next_key
 
 __all__ = ["MIReward", "MIMarginals", "MIStandardization", "mi_reward_terms"]

@@ -8,7 +8,7 @@ from torchrl.envs.transforms import Compose
 
 from torchrl_ndi.density.base import DensityModel
 from torchrl_ndi.transforms.absorbing import AbsorbingStateReward
-from torchrl_ndi.transforms.critics import MICritic
+from torchrl_ndi.nn.critics import MICritic
 from torchrl_ndi.transforms.density_reward import DensityReward
 from torchrl_ndi.transforms.mi_reward import MIMarginals, MIReward
 from torchrl_ndi.transforms.reward_shape import DensityRewardShape, RewardShape, expert_log_probs

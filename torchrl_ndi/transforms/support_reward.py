@@ -5,7 +5,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 
-from torchrl_ndi.agents.state_action_mlp import StateActionMLP
+from torchrl_ndi.nn.state_action_mlp import StateActionMLP
 from torchrl_ndi.transforms.reward_term import RewardMode, RewardTermTransform
 
 __all__ = ["SupportReward", "median_sigma"]

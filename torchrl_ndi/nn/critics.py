@@ -6,7 +6,7 @@ import math
 import torch
 from torch import nn
 
-from torchrl_ndi.nn import Standardized
+from torchrl_ndi.nn.standardizer import Standardized
 
 __all__ = ["MICritic", "GaussianKernelCritic", "LearnedCritic"]
 

@@ -4,9 +4,9 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from torchrl_ndi.agents.matmul_dtype import MatmulDtypeChoice
-from torchrl_ndi.density.base import check_hidden_sizes
-from torchrl_ndi.nn import Standardized
+from torchrl_ndi.nn.matmul_dtype import MatmulDtypeChoice
+from torchrl_ndi.nn.hidden_sizes import check_hidden_sizes
+from torchrl_ndi.nn.standardizer import Standardized
 
 __all__ = ["StateActionMLP"]
 

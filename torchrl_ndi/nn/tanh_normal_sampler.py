@@ -7,7 +7,7 @@ from tensordict.nn import TensorDictModuleBase
 from torchrl.envs.utils import ExplorationType, exploration_type
 from torchrl.modules import ProbabilisticActor
 
-from torchrl_ndi.agents.tanh_normal import tanh_normal_actor_parts, tanh_normal_rsample
+from torchrl_ndi.nn.tanh_normal import tanh_normal_actor_parts, tanh_normal_rsample
 
 __all__ = ["TanhNormalSampler"]
 
