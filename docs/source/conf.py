@@ -21,6 +21,7 @@ extensions = [
     "sphinx.ext.napoleon",
     "sphinx.ext.viewcode",
     "sphinx_gallery.gen_gallery",
+    "myst_parser",  # the committed result tables (Markdown) render as tables on the Results page
 ]
 autosummary_generate = True
 autodoc_default_options = {"members": True, "show-inheritance": True}
@@ -45,3 +46,40 @@ sphinx_gallery_conf = {
 html_theme = "furo"
 html_title = "torchrl-ndi"
 exclude_patterns = ["_build"]
+
+
+
+def _result_report_directive():
+    """``.. result-report:: path.md``: a committed result report (Markdown) rendered in place.
+
+    Its tables render as tables (MyST), and its images, which point next to the report, are
+    rebased so they resolve from the including page.
+    """
+    import os
+    import re
+    from pathlib import Path
+
+    from docutils import utils
+    from myst_parser.parsers.sphinx_ import MystParser
+    from sphinx.util.docutils import SphinxDirective
+
+    class ResultReport(SphinxDirective):
+        required_arguments = 1
+
+        def run(self):
+            _, path = self.env.relfn2path(self.arguments[0])
+            self.env.note_dependency(path)
+            path = Path(path)
+            page_dir = (Path(self.env.srcdir) / self.env.docname).parent
+            base = os.path.relpath(path.parent, page_dir)
+            text = re.sub(r"(!\[[^\]]*\]\()(?!https?:|/)([^)]+)\)", lambda m: f"{m.group(1)}{base}/{m.group(2)})",
+                          path.read_text())
+            document = utils.new_document(str(path), self.state.document.settings)
+            MystParser().parse(text, document)
+            return document.children
+
+    return ResultReport
+
+
+def setup(app):
+    app.add_directive("result-report", _result_report_directive())
