@@ -189,3 +189,20 @@ def _alive(pid: int) -> bool:
             return f.read().split()[2] != "Z"  # a zombie has exited
     except FileNotFoundError:
         return False
+
+
+def test_report_reads_a_hydra_multirun_of_an_example(tmp_path):
+    import subprocess
+    import sys
+
+    from torchrl_ndi.sweeps.report import collect_runs
+
+    script = Path(__file__).resolve().parents[1] / "examples" / "bc.py"
+    subprocess.run([sys.executable, str(script), "-m", "seed=0,1", "bc.epochs=2", "eval.episodes=2", "threads=1",
+                    "progress=false", f"hydra.sweep.dir={tmp_path}"], check=True, capture_output=True)
+    records = collect_runs(tmp_path)
+    assert sorted(r.spec.seed for r in records) == [0, 1]
+    assert {(r.spec.method, r.spec.env, r.status) for r in records} == {("bc", "torchrl_ndi/PointReach-v0", "done")}
+    assert records[0].spec.settings == {"bc.epochs": "2", "eval.episodes": "2", "threads": "1", "progress": "False"}
+    report = write_report(tmp_path).read_text()
+    assert "| torchrl_ndi/PointReach-v0 | bc |" in report and "2 of 2 runs finished" in report

@@ -18,8 +18,8 @@ import torch
 from torchrl_ndi.atomic_io import atomic_write_text
 from torchrl_ndi.experts.reference import reference_returns
 from torchrl_ndi.metrics import iqm_with_ci, normalized_score, steps_to_threshold
-from torchrl_ndi.sweeps.runner import DONE_FILE, FAILED_FILE, SPEC_FILE
-from torchrl_ndi.sweeps.spec import RunSpec
+from torchrl_ndi.sweeps.runner import DONE_FILE, FAILED_FILE, SPEC_FILE, read_final_result
+from torchrl_ndi.sweeps.spec import METHOD_SCRIPTS, RunSpec
 
 __all__ = ["RunRecord", "collect_runs", "write_report"]
 
@@ -57,12 +57,62 @@ def read_scalar_csv(path: Path) -> tuple[list[int], list[float]]:
     return steps, values
 
 
+def _hydra_run_spec(run_dir: Path) -> RunSpec | None:
+    """The :class:`RunSpec` of a run folder that Hydra made (``python examples/ndi_sac.py -m seed=0,1,2``).
+
+    The method is the script's (``.hydra/hydra.yaml``'s job name), the task and seed come from
+    its resolved config, and its command-line overrides other than the seed and Hydra's own are
+    its settings. ``None`` when the folder is not an example's run.
+    """
+    import yaml
+
+    try:
+        config = yaml.safe_load((run_dir / ".hydra" / "config.yaml").read_text())
+        job = yaml.safe_load((run_dir / ".hydra" / "hydra.yaml").read_text())["hydra"]["job"]["name"]
+        overrides = yaml.safe_load((run_dir / ".hydra" / "overrides.yaml").read_text()) or []
+    except (OSError, KeyError, TypeError, yaml.YAMLError):
+        return None
+    methods = {Path(script).stem: method for method, script in METHOD_SCRIPTS.items()}
+    if job not in methods or not isinstance(config, dict):
+        return None
+    settings = {}
+    for item in overrides:
+        key, _, value = str(item).partition("=")
+        key = key.lstrip("+~")
+        if key and key != "seed" and not key.startswith("hydra"):
+            settings[key] = value
+    env = (config.get("env") or {}).get("name", "unknown") if isinstance(config.get("env"), dict) else "unknown"
+    return RunSpec(method=methods[job], env=env, seed=int(config.get("seed", 0)), settings=settings)
+
+
 def collect_runs(sweep_dir: str | os.PathLike) -> list[RunRecord]:
-    """Every run folder under ``sweep_dir`` (those with a ``run.json``), finished or not."""
+    """Every run folder under ``sweep_dir``, finished or not.
+
+    A sweep's run folders (with a ``run.json``) and the run folders of a Hydra multirun of an
+    example (``python examples/ndi_sac.py -m seed=0,1,2``, with ``.hydra/``; finished when their
+    ``final_policy.pt`` exists) both count.
+    """
     sweep_dir = Path(sweep_dir)
     if not sweep_dir.is_dir():
         raise FileNotFoundError(f"No sweep folder at {sweep_dir}.")
     records = []
+    for hydra_dir in sorted(sweep_dir.rglob(".hydra")):
+        run_dir = hydra_dir.parent
+        if (run_dir / SPEC_FILE).exists():
+            continue  # a sweep's own run, read below
+        spec = _hydra_run_spec(run_dir)
+        if spec is None:
+            continue
+        steps, returns = read_scalar_csv(run_dir / _CURVE)
+        final = run_dir / "final_policy.pt"
+        if final.exists():
+            done = read_final_result(final)
+            command = ["python", f"examples/{METHOD_SCRIPTS[spec.method]}", f"seed={spec.seed}",
+                       *(f"{k}={v}" for k, v in spec.settings.items())]
+            records.append(RunRecord(spec, "done", done["eval_return"], done["frames"], 0.0, command, steps, returns,
+                                     done.get("imitation_kl_normalized")))
+        else:
+            records.append(RunRecord(spec, "pending", steps=steps, returns=returns))
     for spec_file in sorted(sweep_dir.rglob(SPEC_FILE)):
         run_dir = spec_file.parent
         spec = RunSpec(**json.loads(spec_file.read_text()))
@@ -75,7 +125,8 @@ def collect_runs(sweep_dir: str | os.PathLike) -> list[RunRecord]:
             status = "failed" if (run_dir / FAILED_FILE).exists() else "pending"
             records.append(RunRecord(spec, status, steps=steps, returns=returns))
     if not records:
-        raise ValueError(f"{sweep_dir} holds no run folders (no {SPEC_FILE}); run the sweep first.")
+        raise ValueError(f"{sweep_dir} holds no run folders (no {SPEC_FILE}, no Hydra run with .hydra/); run the "
+                         "sweep first.")
     return records
 
 

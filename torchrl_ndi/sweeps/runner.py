@@ -21,7 +21,8 @@ from tqdm.auto import tqdm
 from torchrl_ndi.atomic_io import atomic_write_text
 from torchrl_ndi.sweeps.spec import RunSpec, SweepSpec, default_examples_dir
 
-__all__ = ["RunOutcome", "run_sweep", "execute_run", "stop_runs", "DONE_FILE", "FAILED_FILE", "SPEC_FILE", "SWEEP_FILE"]
+__all__ = ["RunOutcome", "run_sweep", "execute_run", "stop_runs", "read_final_result", "DONE_FILE", "FAILED_FILE",
+           "SPEC_FILE", "SWEEP_FILE"]
 
 log = logging.getLogger(__name__)
 
@@ -121,14 +122,20 @@ def execute_run(run: RunSpec, sweep_dir: str | os.PathLike, *, examples_dir: str
         atomic_write_text(json.dumps({"exit_code": code, "stderr_tail": message, "command": cmd}, indent=2),
                           run_dir / FAILED_FILE)
         return RunOutcome(run.run_id, "failed", seconds, message.strip().splitlines()[-1] if message.strip() else "")
-    result = torch.load(final, weights_only=True)
-    done = {k: (v.item() if isinstance(v, torch.Tensor) else v) for k, v in result.items()
-            if isinstance(v, (int, float)) or (isinstance(v, torch.Tensor) and v.numel() == 1)}
-    done.update(eval_return=float(result["eval_return"]), frames=int(result.get("frames", 0)), seconds=seconds,
-                command=cmd)
+    done = read_final_result(final)
+    done.update(seconds=seconds, command=cmd)
     (run_dir / FAILED_FILE).unlink(missing_ok=True)
     atomic_write_text(json.dumps(done, indent=2), run_dir / DONE_FILE)
     return RunOutcome(run.run_id, "done", seconds)
+
+
+def read_final_result(path: Path) -> dict:
+    """The scalars of a run's ``final_policy.pt`` (``eval_return``, ``frames`` and any other number saved)."""
+    result = torch.load(path, weights_only=True)
+    done = {k: (v.item() if isinstance(v, torch.Tensor) else v) for k, v in result.items()
+            if isinstance(v, (int, float)) or (isinstance(v, torch.Tensor) and v.numel() == 1)}
+    done.update(eval_return=float(result["eval_return"]), frames=int(result.get("frames", 0)))
+    return done
 
 
 def _raise_exit(signum, frame) -> None:
