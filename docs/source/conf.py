@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+from pathlib import Path
 import sys
 import warnings
 
@@ -20,6 +21,7 @@ extensions = [
     "sphinx.ext.autosummary",
     "sphinx.ext.napoleon",
     "sphinx.ext.viewcode",
+    "sphinx.ext.intersphinx",
     "sphinx_gallery.gen_gallery",
     "myst_parser",  # the committed result tables (Markdown) render as tables on the Results page
 ]
@@ -31,6 +33,14 @@ autodoc_inherit_docstrings = False
 napoleon_google_docstring = True
 napoleon_numpy_docstring = False
 # TorchRL/torch base classes referenced in signatures are not documented here
+# Links to torch, TorchRL and tensordict. Their inventories are built from the installed packages
+# and committed (docs/make_inventories.py), because the build machines cannot download them.
+intersphinx_mapping = {
+    project: (url, str(Path(__file__).resolve().parents[1] / "inventories" / f"{project}.inv"))
+    for project, url in (("torch", "https://docs.pytorch.org/docs/stable/"),
+                         ("torchrl", "https://docs.pytorch.org/rl/stable/"),
+                         ("tensordict", "https://docs.pytorch.org/tensordict/stable/"))
+}
 nitpicky = False
 suppress_warnings = ["autodoc.import_object"]
 
