@@ -90,3 +90,28 @@ def test_room_world_torchrl_env_and_discrete_sac_update():
             assert out["alpha"].item() == pytest.approx(1.0)
     with pytest.raises(ValueError, match="fixed_alpha"):
         make_discrete_sac_loss(actor, qvalue, action_spec, fixed_alpha=0.0)
+
+
+def test_density_ratio_critic_charges_crowding_relative_to_uniform():
+    from torchrl_ndi.envs import RoomWorldEnv
+    from torchrl_ndi.transforms import GaussianKernelCritic, mi_reward_terms
+
+    cells = torch.as_tensor(RoomWorldEnv().free_cells)
+    critic = GaussianKernelCritic.density_ratio_on_grid(cells, bandwidth=0.5)
+    n = cells.shape[0]
+    # exp(f - 1) = N kappa(d): the kernel sums to N over the integer offsets around a cell
+    ring = torch.tensor([[x, y] for x in range(-6, 7) for y in range(-6, 7)], dtype=torch.float32)
+    assert critic.pairwise(torch.zeros(1, 2), ring).sub(1).exp().sum().item() == pytest.approx(n, rel=1e-4)
+    gamma = 0.99
+    start_room = cells[(cells[:, 0] >= 0) & (cells[:, 0] <= 4) & (cells[:, 1] >= 0) & (cells[:, 1] <= 4)]
+    centre = torch.tensor([[2.0, 2.0]])
+
+    def marginal_term(marginal):  # r_f minus its joint term, at the start room's centre
+        r_f = mi_reward_terms(critic, centre, centre, gamma=gamma, marginal_states=marginal,
+                              marginal_next_states=marginal)
+        return (r_f - gamma * critic(centre, centre)).item()
+
+    crowded, uniform = marginal_term(start_room), marginal_term(cells)
+    # two marginal terms of -gamma * crowding each: about N / 25 in the start room, about 1 for uniform
+    assert crowded == pytest.approx(-2 * gamma * n / 25, rel=0.25)
+    assert -4 * gamma < uniform < 0 and crowded < 5 * uniform
