@@ -32,15 +32,15 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from committed_curves import copy_run_curves  # noqa: E402
+from committed_curves import SCALARS, copy_run_curves  # noqa: E402
 from sac_throughput import report_header  # noqa: E402
 
 from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
 from torchrl_ndi.sweeps.report import read_scalar_csv  # noqa: E402
 EVAL_INTERVAL, EVAL_EPISODES, RANDOM_FRAMES, CHECKPOINT_INTERVAL = 10_000, 5, 1000, 25_000
-CURVE = Path("logs") / "scalars" / "eval" / "return.csv"
-#: The scalars a report copies from each run folder (the first lists the run).
+#: The scalars a report copies from each run folder (the first, the return curve, lists the run).
 COPIED = ("eval/return.csv", "train/alpha.csv", "eval/imitation_return.csv")
+CURVE = SCALARS / COPIED[0]
 
 
 def run_dir(out: Path, impl: str, env: str, seed: int, tag: str) -> Path:

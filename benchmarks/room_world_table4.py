@@ -127,6 +127,16 @@ def main() -> None:
     results.mkdir(parents=True, exist_ok=True)
     plot_layout(results / "layout.png")
     if args.layout_only:
+        # the calibration of the layout: the uniform random policy over many episodes
+        rooms, side, _ = scripted_rooms(lambda t, rng: int(rng.integers(4)), 4000, 0)
+        groups = [float(np.mean(rooms[i::200])) for i in range(200)]
+        _, _, lines = report_header("Room World: the uniform random policy on the layout", "room_world_table4.py",
+                                    threads=1)
+        lines += ["", f"4000 episodes of 100 steps: {np.mean(rooms):.2f} rooms counting the start room "
+                      f"(std over 200 groups of 20 episodes: {np.std(groups):.2f}), {np.mean(side):.2f} side rooms; "
+                      "the paper's random row: 1.3 ± 0.3.", ""]
+        atomic_write_text("\n".join(lines), results / "random_policy.md")
+        print("\n".join(lines))
         return
 
     overrides = {"sac.total_frames": args.frames, "eval.episodes": args.episodes, "progress": False, "threads": 1}

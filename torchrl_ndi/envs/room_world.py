@@ -9,7 +9,8 @@ spread, so it should visit more rooms (Table 4).
 The layout is calibrated on the paper's random row: a uniform random policy visits 1.3 +- 0.3
 rooms in 100 steps there, counting the start room (its expert row, 10, counts the ten rooms the
 expert was sent to). Here the uniform policy visits 1.23 rooms on average (4000 episodes)
-counting the start room, 0.23 beside it (``benchmarks/results/room_world_table4.md``).
+counting the start room, 0.23 beside it
+(``python benchmarks/room_world_table4.py --layout-only``: ``benchmarks/results/room_world_table4/random_policy.md``).
 """
 from __future__ import annotations
 

@@ -81,7 +81,7 @@ def _hydra_run_spec(run_dir: Path) -> RunSpec | None:
         key = key.lstrip("+~")
         if key and key != "seed" and not key.startswith("hydra"):
             settings[key] = value
-    env = (config.get("env") or {}).get("name", "unknown") if isinstance(config.get("env"), dict) else "unknown"
+    env = config["env"].get("name", "unknown") if isinstance(config.get("env"), dict) else "unknown"
     return RunSpec(method=methods[job], env=env, seed=int(config.get("seed", 0)), settings=settings)
 
 
