@@ -22,7 +22,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
-from torchrl_ndi.data import ExpertReplayMix
+from torchrl_ndi.data import ExpertReplayMix, random_policy_transitions
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.density import MADE, EnergyModel, load_density, save_density
 from torchrl_ndi.envs import make_env
@@ -89,12 +89,14 @@ def main(cfg: DictConfig) -> float:
         raise ValueError(f"reward.critic must be 'fixed' or 'learned', got {cfg.reward.critic!r}.")
     critic = critic.to(device)
     critic.fit_standardization(demos["observation"])
-    # the map log q -> reward, from robust statistics of the expert's own log q ("log": the paper's)
-    reward_shape = DensityRewardShape.from_demonstrations(density, demos, kind=cfg.reward.shape,
-                                                          floor_quantile=cfg.reward.floor_quantile,
-                                                          floor_margin=cfg.reward.floor_margin,
-                                                          scale=cfg.reward.scale, absorbing=cfg.reward.absorbing_reward,
-                                                          seed=cfg.seed)
+    # the map log q -> reward, from robust statistics of the expert's own log q ("log": the paper's);
+    # a fall's reward also reads a uniform random policy's pairs (where an untrained learner is)
+    random_pairs = random_policy_transitions(make_env(cfg.env.name, device=device), max_steps=max_steps, seed=cfg.seed)
+    reward_shape = DensityRewardShape.from_demonstrations(
+        density, demos, kind=cfg.reward.shape, floor_quantile=cfg.reward.floor_quantile,
+        floor_margin=cfg.reward.floor_margin, scale=cfg.reward.scale, spread_noise=cfg.reward.spread_noise,
+        absorbing=cfg.reward.absorbing_reward, absorbing_quantile=cfg.reward.absorbing_quantile,
+        random_transitions=random_pairs, seed=cfg.seed)
     log.info("density reward: %s", reward_shape)
     reward_transform = ndi_reward(density, critic, lambda_f=cfg.reward.lambda_f, gamma=cfg.sac.gamma,
                                   reward_shape=reward_shape, absorbing_states=cfg.reward.absorbing_states,
@@ -104,8 +106,9 @@ def main(cfg: DictConfig) -> float:
     train_env = make_env(cfg.env.name, device=device, seed=cfg.seed)
     eval_env = make_env(cfg.env.name, device=device, seed=cfg.seed + 10_000)
     if cfg.reward.diagnose and not (run_dir / "reward_diagnostic.md").exists():  # once per run folder
-        diagnostic = diagnose_reward(reward_transform[0].reward, demos, make_env(cfg.env.name, device=device),
-                                     floor=reward_shape.floor, max_steps=max_steps, seed=cfg.seed)
+        diagnostic = diagnose_reward(reward_transform[0].reward, demos, train_env, floor=reward_shape.floor,
+                                     absorbing=reward_shape.absorbing if cfg.reward.absorbing_states else None,
+                                     random_transitions=random_pairs, seed=cfg.seed)
         diagnostic.write(run_dir / "reward_diagnostic.md")
         log.info("reward diagnostic (%s), also in %s:\n%s", "passed" if diagnostic.passed else "FAILED",
                  run_dir / "reward_diagnostic.md", diagnostic.to_markdown())

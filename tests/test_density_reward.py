@@ -1,15 +1,20 @@
+import math
+
 import pytest
 import torch
+from tensordict import TensorDict
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.envs import Compose
 from torchrl.envs.utils import check_env_specs
 
 from torchrl_ndi.experts import expert_demonstrations
-from torchrl_ndi.density import MADE
+from torchrl_ndi.data import random_policy_transitions
+from torchrl_ndi.density import MADE, DensityModel, load_density, save_density
+from torchrl_ndi.density.base import gaussian_log_prob
 from torchrl_ndi.envs import POINT_REACH_ID, make_env
 from torchrl_ndi.objectives import DensityNLLLoss
 from torchrl_ndi.training import fit_density
-from torchrl_ndi.transforms import DensityReward, DensityRewardShape, GaussianKernelCritic, MIReward, density_reward_floor
+from torchrl_ndi.transforms import ABSORBING_MODES, DensityReward, DensityRewardShape, GaussianKernelCritic, MIReward, density_reward_floor
 
 from conftest import make_batch
 
@@ -123,7 +128,9 @@ def test_robust_reward_ranks_expert_above_perturbed_above_random_without_a_flat_
     # issue 15: from one demonstration, the reward must still order states by how close they are
     # to the expert's and keep a slope far from them (no flat floor over random states)
     made, demos = _one_demo_made()
-    shape = DensityRewardShape.from_demonstrations(made, demos)
+    env = make_env(POINT_REACH_ID, seed=3)
+    rand = random_policy_transitions(env, episodes=10, max_steps=50, seed=3)
+    shape = DensityRewardShape.from_demonstrations(made, demos, random_transitions=rand)
     reward = DensityReward(made, shape=shape)
     held_out = expert_demonstrations(POINT_REACH_ID, num_trajectories=5, seed=1)
     g = torch.Generator().manual_seed(0)
@@ -131,8 +138,6 @@ def test_robust_reward_ranks_expert_above_perturbed_above_random_without_a_flat_
     std = torch.cat([demos["observation"], demos["action"]], -1).std(0)
     noise = torch.randn(obs.shape[0], 4, generator=g) * 0.5 * std
     perturbed = (obs + noise[:, :2], (act + noise[:, 2:]).clamp(-1, 1))
-    env = make_env(POINT_REACH_ID, seed=3)
-    rand = torch.cat([env.rollout(50).reshape(-1) for _ in range(10)])
     r_e = reward.reward(obs, act).squeeze(-1)
     r_p = reward.reward(*perturbed).squeeze(-1)
     r_r = reward.reward(rand["observation"], rand["action"]).squeeze(-1)
@@ -144,10 +149,96 @@ def test_robust_reward_ranks_expert_above_perturbed_above_random_without_a_flat_
     assert (r_r <= shape.floor + 1e-3).float().mean() < 0.01  # no flat floor
     assert r_r.unique().numel() > 0.9 * r_r.numel()  # random states stay distinguished (a slope)
     assert shape.floor <= r_r.min() and r_e.max() <= 0.0  # bounded: (floor, 0]
+    # a fall is worth less than 95 % of the random policy's steps, and less than the perturbed expert's
+    assert (r_r > shape.absorbing).float().mean() >= 0.94 and shape.absorbing < medians[1]
     # the same pairs through the raw log q with the literal floor: most random pairs sit on it
     literal = DensityReward(made, clip_min=density_reward_floor(made, demos, margin=20.0, quantile=0.0))
     flat = literal.reward(rand["observation"], rand["action"]).squeeze(-1)
     assert (flat == flat.min()).float().mean() > (r_r == r_r.min()).float().mean()
+
+
+class _SharpGaussian(DensityModel):
+    """An isotropic Gaussian of std ``sigma`` in standardised units: a known, sharp density."""
+
+    def __init__(self, observation_dim: int, action_dim: int, sigma: float) -> None:
+        super().__init__(observation_dim, action_dim)
+        self.log_sigma = math.log(sigma)
+
+    def log_prob_standardized(self, z: torch.Tensor) -> torch.Tensor:
+        return gaussian_log_prob(z, torch.zeros(()), torch.tensor(self.log_sigma)).sum(-1)
+
+
+def _near_deterministic_expert(n: int = 1000, settled: float = 0.9, seed: int = 0):
+    """An expert that settles at a fixed point (as a balancing task's does): most pairs identical."""
+    g = torch.Generator().manual_seed(seed)
+    x = 0.3 * torch.randn(n, 4, generator=g)
+    x[: int(settled * n)] = 0.0
+    return TensorDict({"observation": x[:, :3], "action": x[:, 3:]}, [n])
+
+
+def test_a_near_deterministic_expert_keeps_random_states_off_the_floor_and_a_fall_below_them():
+    # measured on InvertedDoublePendulum-v5 (issue 15): 9 in 10 expert pairs at the upright fixed
+    # point made the interquartile spread of log q 0.006 nats, and 78 % of a random policy's pairs
+    # sat on the floor, below the perturbed absorbing reward: SAC learned to fall
+    demos = _near_deterministic_expert()
+    density = _SharpGaussian(3, 1, sigma=0.05)
+    density.fit_standardization(demos["observation"], demos["action"])
+    g = torch.Generator().manual_seed(1)
+    rand = TensorDict({"observation": torch.rand(500, 3, generator=g) * 2 - 1,
+                       "action": torch.rand(500, 1, generator=g) * 2 - 1}, [500])
+    old = DensityRewardShape.from_demonstrations(density, demos, spread_noise=None, absorbing="perturbed")
+    new = DensityRewardShape.from_demonstrations(density, demos, random_transitions=rand)
+    with density.scoring():
+        log_q = density.log_prob(rand["observation"], rand["action"])
+    assert old.spread == pytest.approx(1e-3)  # the interquartile spread of 900 equal values is 0
+    assert (old(log_q) <= old.floor + 1e-3).float().mean() > 0.5  # flat floor
+    assert (old(log_q) > old.absorbing).float().mean() < 0.5  # falling beats most random states
+    r = new(log_q)
+    assert new.spread > 1.0 and (r <= new.floor + 1e-3).float().mean() < 0.01  # sloped, off the floor
+    assert r.unique().numel() > 0.9 * r.numel()
+    assert 0.94 <= (r > new.absorbing).float().mean() <= 0.96  # a fall below 95 % of random steps
+    with density.scoring():
+        expert_r = new(density.log_prob(demos["observation"], demos["action"]))
+    assert expert_r.median() > r.quantile(0.95)  # still ranked far above random
+
+
+def test_absorbing_modes_and_their_errors():
+    demos = _near_deterministic_expert()
+    density = _SharpGaussian(3, 1, sigma=0.05)
+    density.fit_standardization(demos["observation"], demos["action"])
+    rand = TensorDict({"observation": torch.rand(200, 3) * 2 - 1, "action": torch.rand(200, 1) * 2 - 1}, [200])
+    shapes = {m: DensityRewardShape.from_demonstrations(density, demos, absorbing=m, random_transitions=rand)
+              for m in ABSORBING_MODES}
+    assert shapes["off_support"].absorbing == min(shapes["perturbed"].absorbing, shapes["random"].absorbing)
+    assert shapes["floor"].absorbing == shapes["floor"].floor and shapes["floor"].absorbing_is_floor
+    assert all(s.absorbing >= s.floor for s in shapes.values())
+    with pytest.raises(ValueError, match="random_policy_transitions"):
+        DensityRewardShape.from_demonstrations(density, demos)  # off_support needs the random pairs
+    with pytest.raises(ValueError, match="absorbing must be one of"):
+        DensityRewardShape.from_demonstrations(density, demos, absorbing="zero", random_transitions=rand)
+    with pytest.raises(ValueError, match="absorbing_quantile"):
+        DensityRewardShape.from_demonstrations(density, demos, absorbing_quantile=0.9, random_transitions=rand)
+
+
+def test_loaded_density_scores_repeatably(tmp_path):
+    # spectral normalisation steps its power iteration on every training-mode forward, so a
+    # density loaded in training mode scored the same pairs differently each time (0.65 nats on Hopper)
+    made, demos = _one_demo_made()
+    made.train()
+    o, a = demos["observation"], demos["action"]
+    with made.scoring():
+        first = made.log_prob(o, a)
+    assert made.training
+    with made.scoring():
+        torch.testing.assert_close(made.log_prob(o, a), first, rtol=0, atol=0)
+    made.log_prob(o, a)  # a training-mode forward moves the power iteration ...
+    with made.scoring():
+        assert not torch.equal(made.log_prob(o, a), first)  # ... and with it the scores
+    back = load_density(save_density(made, tmp_path / "density.pt"))
+    assert not back.training  # loaded for scoring
+    with back.scoring():
+        again = back.log_prob(o, a)
+    torch.testing.assert_close(back.log_prob(o, a), again, rtol=0, atol=0)
 
 
 def test_reward_shape_is_monotone_bounded_and_its_floor_ignores_one_outlier():

@@ -94,8 +94,9 @@ def test_reward_options_reach_the_run_and_the_diagnostic_is_written(tmp_path):
     run_dir = _run_dir(tmp_path, 6, "options")
     report = (run_dir / "reward_diagnostic.md").read_text()
     assert "| expert |" in report and "| random policy |" in report
+    assert "a fall is worth less than 90 % of the random policy's steps" in report
     assert (run_dir / "final_policy.pt").exists()
-    with pytest.raises(AssertionError, match="absorbing must be"):
+    with pytest.raises(AssertionError, match="absorbing_reward='zero': must be one of off_support"):
         _run(tmp_path, "seed=7", "logger.exp_name=bad", "density.epochs=2", "sac.total_frames=100",
              "reward.absorbing_reward=zero")
 

@@ -25,7 +25,7 @@ def _transitions(n: int, *, shift: float = 0.0, env_reward: float = 1e6, seed: i
 def _buffer(batch_size: int = 64):
     torch.manual_seed(0)
     density = MADE(3, 2, hidden_sizes=(16, 16))
-    shape = DensityRewardShape.from_demonstrations(density, _transitions(200, seed=5))
+    shape = DensityRewardShape.from_demonstrations(density, _transitions(200, seed=5), absorbing="perturbed")
     transform = ndi_reward(density, GaussianKernelCritic(3), lambda_f=0.5, reward_shape=shape)
     rb = TensorDictReplayBuffer(storage=LazyTensorStorage(1000), batch_size=batch_size, transform=transform)
     rb.extend(_transitions(200, shift=2.0, env_reward=-7.0, seed=1))  # <= 256: marginals = the whole window

@@ -19,6 +19,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
 from torchrl_ndi.experts import expert_demonstrations
+from torchrl_ndi.data import random_policy_transitions
 from torchrl_ndi.density import MADE
 from torchrl_ndi.envs import POINT_REACH_ID, make_env, make_point_reach_expert
 from torchrl_ndi.objectives import DensityNLLLoss
@@ -57,15 +58,16 @@ ax.set_title("log q(s, a=(1, 1)) and the demonstration")
 # ``DensityRewardShape``: about 0 to -1 on the expert's pairs, sloped everywhere, bounded
 # below at -13.8), ``MIReward`` (lambda_f * r_f with the fixed Gaussian-kernel critic, its
 # marginals the last transitions written) and ``AbsorbingStateReward`` (falling off the table
-# is worth the floor forever). It runs when the replay buffer is sampled, so the buffer holds
-# the env's raw transitions.
+# is worth, forever, the lower of the perturbed expert's median reward and a uniform random
+# policy's 5 % quantile). It runs when the replay buffer is sampled, so the buffer holds the
+# env's raw transitions.
+env = make_env(POINT_REACH_ID, seed=0)
 critic = GaussianKernelCritic(2)
 critic.fit_standardization(demos["observation"])
-shape = DensityRewardShape.from_demonstrations(density, demos)
+shape = DensityRewardShape.from_demonstrations(density, demos, random_transitions=random_policy_transitions(env))
 reward = ndi_reward(density, critic, lambda_f=0.005, reward_shape=shape)
 buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(10_000), batch_size=128, transform=reward)
 
-env = make_env(POINT_REACH_ID, seed=0)
 eval_env = make_env(POINT_REACH_ID, seed=1)
 obs_spec, act_spec = env.observation_spec["observation"], env.action_spec
 actor = make_sac_actor(obs_spec, act_spec, hidden_sizes=(64, 64))

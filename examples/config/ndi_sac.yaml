@@ -30,14 +30,18 @@ reward:
   critic_lr: 3.0e-4     # learned critic
   shape: robust         # robust: -log(1 + softplus(-z)), z = (log q - expert median) / expert spread, sloped
                         # everywhere, in (-13.8, 0]; log: the paper's literal log q, floored (docs: design)
+  spread_noise: 0.1     # shape=robust: the spread is at least the log q drop under this much noise (expert stds),
+                        # so a near-deterministic expert does not put every state off its support on the floor
   scale: 1.0            # shape=robust: multiplies the reward; spread: the expert's log q spread (about nats near it)
   floor_quantile: 0.01  # shape=log: floor = this quantile of the expert's log q - floor_margin
   floor_margin: 20.0    # shape=log: nats below that quantile
   mi_marginals: recent  # recent: the last 1000 transitions written (the current policy); batch: the sampled batch
   absorbing_states: true
-  absorbing_reward: perturbed  # a fall earns, forever, the median reward of expert pairs perturbed by 1 expert
-                               # std (clearly off the support, no clip); floor: the reward's floor (-13.8), whose
-                               # scale made the critic diverge (issue 15, docs: design)
+  absorbing_reward: off_support  # a fall earns, forever, the lower of: the median reward of expert pairs perturbed
+                                 # by 1 expert std (perturbed), and the absorbing_quantile of a uniform random
+                                 # policy's rewards (random); floor: the reward's floor (-13.8), whose scale made
+                                 # the critic diverge (issue 15, docs: design)
+  absorbing_quantile: 0.05      # random/off_support: a fall is worth less than 95 % of a random policy's steps
   diagnose: true        # score expert, perturbed-expert and random pairs first: run folder's reward_diagnostic.md
   cache_density: true   # log q computed once per transition, when it enters the replay buffer
 

@@ -1,4 +1,4 @@
-"""Demonstrations: validation, sub-sampling by seed, saving, Minari datasets, recording, and replay beside the agent's data."""
+"""Demonstrations: validation, sub-sampling by seed, saving, Minari datasets, recording, replay beside the agent's data, and the random policy's transitions."""
 from torchrl_ndi.data.collection import collect_demonstrations
 from torchrl_ndi.data.demonstrations import (
     TRAJECTORY_KEY,
@@ -16,6 +16,7 @@ from torchrl_ndi.data.minari_format import (
     save_minari_dataset,
 )
 from torchrl_ndi.data.perturbation import perturb_pairs
+from torchrl_ndi.data.random_rollouts import random_policy_transitions
 
 __all__ = [
     "TRAJECTORY_KEY",
@@ -26,6 +27,7 @@ __all__ = [
     "load_minari_demonstrations",
     "minari_datasets_root",
     "perturb_pairs",
+    "random_policy_transitions",
     "save_demonstrations",
     "save_minari_dataset",
     "select_trajectories",

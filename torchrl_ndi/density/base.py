@@ -8,7 +8,9 @@ which model is behind them (MADE, an energy-based model, or a user's own flow).
 """
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 
 import torch
 from torch import nn
@@ -56,6 +58,31 @@ class DensityModel(Standardized, nn.Module):
     def input_dim(self) -> int:
         """Size of the concatenated ``(observation, action)`` vector."""
         return self.observation_dim + self.action_dim
+
+    @contextlib.contextmanager
+    def scoring(self) -> Iterator[DensityModel]:
+        """Evaluation mode without gradients inside the block, the previous mode restored after.
+
+        Scores read in training mode are not repeatable: spectral normalisation runs a step of
+        its power iteration, and so changes the weights, on every training-mode forward.
+
+        Examples:
+            >>> import torch
+            >>> from torchrl_ndi.density import MADE
+            >>> m = MADE(2, 1, hidden_sizes=(8,))
+            >>> with m.scoring():
+            ...     a = m.log_prob(torch.zeros(1, 2), torch.zeros(1, 1))
+            ...     b = m.log_prob(torch.zeros(1, 2), torch.zeros(1, 1))
+            >>> bool((a == b).all()), m.training
+            (True, True)
+        """
+        was_training = self.training
+        self.eval()
+        try:
+            with torch.no_grad():
+                yield self
+        finally:
+            self.train(was_training)
 
     def config(self) -> dict:
         """Constructor keyword arguments, saved beside the weights by :func:`save_density`."""

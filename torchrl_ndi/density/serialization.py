@@ -40,7 +40,12 @@ def save_density(model: DensityModel, path: str | os.PathLike) -> Path:
 
 
 def load_density(path: str | os.PathLike, *, map_location: str | torch.device = "cpu") -> DensityModel:
-    """Rebuilds a model saved by :func:`save_density` (``weights_only`` loading, no pickle)."""
+    """Rebuilds a model saved by :func:`save_density` (``weights_only`` loading, no pickle).
+
+    The model comes back in evaluation mode, ready to score: in training mode every forward
+    would move its spectral normalisation's power iteration, so that the same pairs scored
+    twice would differ. Call ``.train()`` on it to fit it further.
+    """
     path = Path(path)
     if not path.is_file():
         raise FileNotFoundError(f"No density model file at {path}.")
@@ -61,4 +66,4 @@ def load_density(path: str | os.PathLike, *, map_location: str | torch.device = 
         config["hidden_sizes"] = tuple(config["hidden_sizes"])
     model = cls(**config)
     model.load_state_dict(payload["state_dict"])
-    return model.to(map_location)
+    return model.to(map_location).eval()

@@ -9,10 +9,10 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.envs import EnvBase
-from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_ndi.atomic_io import atomic_write_text
 from torchrl_ndi.data.perturbation import perturb_pairs
+from torchrl_ndi.data.random_rollouts import random_policy_transitions
 
 __all__ = ["RewardDiagnostic", "RewardGroupStatistics", "diagnose_reward"]
 
@@ -44,6 +44,8 @@ class RewardDiagnostic:
     auc: dict[tuple[str, str], float]
     checks: dict[str, bool] = field(default_factory=dict)
     floor: float | None = None
+    absorbing: float | None = None
+    """The absorbing state's reward (a fall's, per step), when given."""
 
     @property
     def passed(self) -> bool:
@@ -56,7 +58,10 @@ class RewardDiagnostic:
         for g in self.groups:
             lines.append(f"| {g.name} | {g.count} | {g.median:.3f} | {g.q05:.3f} | {g.q95:.3f} | "
                          f"{100 * g.at_floor:.1f} % | {g.distinct:.2f} |")
-        lines += ["", f"floor: {self.floor}" if self.floor is not None else "floor: none", ""]
+        lines += ["", f"floor: {self.floor}" if self.floor is not None else "floor: none"]
+        if self.absorbing is not None:
+            lines.append(f"absorbing reward (per step after a fall): {self.absorbing}")
+        lines.append("")
         lines += [f"- P(reward[{a}] > reward[{b}]) = {v:.3f}" for (a, b), v in self.auc.items()]
         lines += [""] + [f"- [{'x' if ok else ' '}] {name}" for name, ok in self.checks.items()]
         return "\n".join(lines) + "\n"
@@ -78,6 +83,8 @@ def diagnose_reward(
     env: EnvBase,
     *,
     floor: float | None = None,
+    absorbing: float | None = None,
+    random_transitions: TensorDictBase | None = None,
     random_episodes: int = 10,
     max_steps: int = 1000,
     perturbation_scales: tuple[float, ...] = (0.1, 0.5),
@@ -101,6 +108,11 @@ def diagnose_reward(
 
     Keyword Args:
         floor: the reward's lower bound, to count pairs sitting on it.
+        absorbing: the absorbing state's reward; checked to be below 90 % of the random
+            policy's rewards (above them, falling at once pays better than what an untrained
+            learner's steps earn, and SAC learns to fall).
+        random_transitions: the random policy's transitions, when already rolled out
+            (:func:`~torchrl_ndi.data.random_policy_transitions`); otherwise rolled out here.
         random_episodes: episodes of the uniform random policy. Default ``10``.
         max_steps: step limit of each random episode. Default ``1000``.
         perturbation_scales: Gaussian noise on the expert's ``(s, a)``, in units of the
@@ -143,11 +155,8 @@ def diagnose_reward(
     for s in perturbation_scales:
         groups[f"expert + {s:g} std"] = score(*perturb_pairs(obs, act, s, generator=generator,
                                                               action_low=low, action_high=high))
-    env.set_seed(int(seed))
-    with torch.random.fork_rng(devices=[]), set_exploration_type(ExplorationType.RANDOM):
-        torch.manual_seed(int(seed))
-        rollouts = [env.rollout(max_steps, break_when_any_done=True).reshape(-1) for _ in range(random_episodes)]
-    rand = torch.cat(rollouts)
+    rand = random_transitions if random_transitions is not None else random_policy_transitions(
+        env, episodes=random_episodes, max_steps=max_steps, seed=seed)
     groups["random policy"] = score(rand.get(observation_key).to(obs.device), rand.get(action_key).to(act.device))
 
     stats = []
@@ -163,4 +172,7 @@ def diagnose_reward(
     if floor is not None:
         checks["under 10 % of the random policy's pairs on the floor"] = stats[-1].at_floor < 0.1
     checks["random policy's pairs distinguished (over half distinct)"] = stats[-1].distinct > 0.5
-    return RewardDiagnostic(stats, auc, checks, floor)
+    if absorbing is not None:
+        below = (groups["random policy"] > absorbing).float().mean().item()
+        checks[f"a fall is worth less than 90 % of the random policy's steps ({100 * below:.0f} %)"] = below >= 0.9
+    return RewardDiagnostic(stats, auc, checks, floor, absorbing)

@@ -104,7 +104,7 @@ def ndi_reward(
         >>> demos = TensorDict(observation=torch.randn(64, 3), action=torch.randn(64, 1), batch_size=[64])
         >>> density = MADE(3, 1, hidden_sizes=(8, 8))
         >>> t = ndi_reward(density, GaussianKernelCritic(3),
-        ...                reward_shape=DensityRewardShape.from_demonstrations(density, demos))
+        ...                reward_shape=DensityRewardShape.from_demonstrations(density, demos, absorbing="perturbed"))
         >>> [type(x).__name__ for x in t]
         ['DensityReward', 'MIReward', 'AbsorbingStateReward']
     """
@@ -121,7 +121,8 @@ def ndi_reward(
         if floor is None:
             raise ValueError(
                 "absorbing_states=True needs the absorbing state's reward: pass reward_shape="
-                "DensityRewardShape.from_demonstrations(density, demonstrations) or a reward_floor from "
+                "DensityRewardShape.from_demonstrations(density, demonstrations, random_transitions="
+                "random_policy_transitions(env)) or a reward_floor from "
                 "density_reward_floor(density, demonstrations, margin=...)."
             )
         # an absorbing reward above the floor is not a clip: states worse than a fall stay sloped

@@ -13,7 +13,7 @@ from tensordict.utils import NestedKey
 from torchrl_ndi.data.perturbation import perturb_pairs
 from torchrl_ndi.density.base import DensityModel
 
-__all__ = ["RewardShape", "DensityRewardShape", "expert_log_probs"]
+__all__ = ["ABSORBING_MODES", "RewardShape", "DensityRewardShape", "expert_log_probs"]
 
 #: The robust shape's floor: ``log q`` this many robust spreads below the expert's median. At
 #: ``1e6`` spreads a Gaussian-like ``log q`` is about 1400 standard deviations off the expert's
@@ -21,17 +21,30 @@ __all__ = ["RewardShape", "DensityRewardShape", "expert_log_probs"]
 #: a slope; the floor only bounds the scale (``-log(1 + 1e6) = -13.8``).
 ROBUST_FLOOR_SPREADS = 1e6
 
+#: How :meth:`DensityRewardShape.from_demonstrations` sets the absorbing state's reward.
+#:
+#: * ``"off_support"`` (default): the lower of ``"perturbed"`` and ``"random"``.
+#: * ``"perturbed"``: the median reward of expert pairs perturbed by ``absorbing_noise`` (1)
+#:   expert standard deviations: clearly off the expert's support.
+#: * ``"random"``: the ``absorbing_quantile`` (5 %) quantile of the rewards of a uniform random
+#:   policy's pairs: where an untrained learner is.
+#: * ``"floor"``: the reward's floor (every reward is then also clipped at it).
+ABSORBING_MODES = ("off_support", "perturbed", "random", "floor")
+
 
 class RewardShape(str, Enum):
     """Which density reward NDI's phase 2 optimises.
 
     * ``ROBUST`` (default): ``r = -log(1 + softplus(-z))`` with ``z = (log q - m) / s``, where
-      ``m`` and ``s`` are the median and a robust spread (interquartile range / 1.349) of the
-      expert's own ``log q``. It is monotone in ``log q``, about ``0`` to ``-1`` on the
+      ``m`` is the median of the expert's own ``log q`` and ``s`` a robust spread: the larger of
+      the interquartile range / 1.349 of the expert's ``log q`` and the drop of its median when
+      the expert's pairs are perturbed by 0.1 expert standard deviations (a near-deterministic
+      expert's ``log q`` barely varies, and an interquartile unit alone would put every state
+      off its support on the floor). It is monotone in ``log q``, about ``0`` to ``-1`` on the
       expert's pairs, and far from them it falls like ``-log|z|``: a Gaussian-like ``log q``
       that drops as minus a squared distance gives ``-2 log(distance)``, so every state keeps a
       slope toward the expert's support instead of sitting at a flat floor. Bounded below at
-      ``z = -1e6`` (``-13.8``), which is also the absorbing state's reward.
+      ``z = -1e6`` (``-13.8``).
     * ``LOG``: the paper's literal reward ``log q``, clipped below at a floor, the ``floor_quantile``
       of the expert's ``log q`` minus ``floor_margin`` nats (a quantile, not the minimum: the
       lowest expert pair is often the first step of an episode, hundreds of nats below the rest).
@@ -44,6 +57,20 @@ class RewardShape(str, Enum):
 def _f32(x: float) -> float:
     """``x`` rounded to float32, so a float32 reward clipped at it equals it exactly."""
     return float(torch.tensor(x, dtype=torch.float32))
+
+
+def _as_kind(kind: RewardShape | str) -> RewardShape:
+    try:
+        return RewardShape(kind)
+    except ValueError:
+        raise ValueError(f"kind must be one of {[k.value for k in RewardShape]}, got {kind!r}.") from None
+
+
+def _finite_1d(values: torch.Tensor, name: str) -> torch.Tensor:
+    x = torch.as_tensor(values, dtype=torch.float64).reshape(-1)
+    if x.numel() < 2 or not bool(torch.isfinite(x).all()):
+        raise ValueError(f"{name} must hold at least 2 finite values.")
+    return x
 
 
 @torch.no_grad()
@@ -59,7 +86,8 @@ def expert_log_probs(
         if demonstrations.get(key, None) is None:
             raise KeyError(f"The demonstrations have no {key!r} entry (they have "
                            f"{sorted(map(str, demonstrations.keys(True, True)))}); pass observation_key/action_key.")
-    log_q = density.log_prob(demonstrations.get(observation_key), demonstrations.get(action_key)).reshape(-1)
+    with density.scoring():
+        log_q = density.log_prob(demonstrations.get(observation_key), demonstrations.get(action_key)).reshape(-1)
     if log_q.numel() < 2:
         raise ValueError(f"Robust statistics of log q need at least 2 expert pairs, got {log_q.numel()}.")
     if not bool(torch.isfinite(log_q).all()):
@@ -83,17 +111,17 @@ class DensityRewardShape:
     Attributes:
         kind: the :class:`RewardShape`.
         center: the expert's median ``log q``.
-        spread: the robust spread of the expert's ``log q`` (IQR / 1.349, at least ``1e-3``).
+        spread: the robust spread of the expert's ``log q``: IQR / 1.349, or the drop of the
+            median under a small perturbation (:meth:`from_log_probs`) where that is larger, and
+            at least ``1e-3``.
         floor: the lowest reward.
         scale: ``ROBUST`` only: the shape is multiplied by it (``floor`` and ``absorbing``
             include it). ``"spread"`` in :meth:`from_log_probs` sets it to ``spread``, so that
             near the expert's median one robust spread of ``log q`` is worth about what it is in
             nats, as in the paper's reward.
         absorbing: the absorbing state's reward (after a fall; see
-            :class:`~torchrl_ndi.transforms.AbsorbingStateReward`): the floor (``"floor"``), or
-            the median reward of expert pairs perturbed by ``absorbing_noise`` expert standard
-            deviations (``"perturbed"``: a fall is worth staying clearly off the expert's support
-            forever, not the worst reward there is).
+            :class:`~torchrl_ndi.transforms.AbsorbingStateReward`), chosen by
+            :meth:`from_demonstrations`'s ``absorbing`` (:data:`ABSORBING_MODES`).
 
     Examples:
         >>> import torch
@@ -138,6 +166,7 @@ class DensityRewardShape:
         floor_quantile: float = 0.01,
         floor_margin: float = 20.0,
         scale: float | str = 1.0,
+        perturbed_log_q: torch.Tensor | None = None,
     ) -> DensityRewardShape:
         """The shape for the given expert ``log q`` values.
 
@@ -148,20 +177,21 @@ class DensityRewardShape:
             floor_margin: ``LOG`` only: nats below that quantile. Default ``20``.
             scale: ``ROBUST`` only: a positive factor, or ``"spread"`` (see :attr:`scale`).
                 Default ``1.0``.
+            perturbed_log_q: ``log q`` of the expert's pairs under a small perturbation. When
+                given, the spread is at least the drop of the median from ``expert_log_q`` to
+                these: the unit of ``z`` is then never smaller than what a small step off the
+                expert costs, however little the expert's own ``log q`` varies.
         """
-        try:
-            kind = RewardShape(kind)
-        except ValueError:
-            raise ValueError(f"kind must be one of {[k.value for k in RewardShape]}, got {kind!r}.") from None
+        kind = _as_kind(kind)
         if not 0.0 <= floor_quantile <= 0.5:
             raise ValueError(f"floor_quantile must be in [0, 0.5], got {floor_quantile}.")
         if not (floor_margin >= 0 and math.isfinite(floor_margin)):
             raise ValueError(f"floor_margin must be a finite number >= 0, got {floor_margin}.")
-        log_q = torch.as_tensor(expert_log_q, dtype=torch.float64).reshape(-1)
-        if log_q.numel() < 2 or not bool(torch.isfinite(log_q).all()):
-            raise ValueError("expert_log_q must hold at least 2 finite values.")
+        log_q = _finite_1d(expert_log_q, "expert_log_q")
         q25, center, q75 = torch.quantile(log_q, torch.tensor([0.25, 0.5, 0.75], dtype=torch.float64)).tolist()
         spread = max((q75 - q25) / 1.349, 1e-3)
+        if perturbed_log_q is not None:
+            spread = max(spread, center - float(_finite_1d(perturbed_log_q, "perturbed_log_q").median()))
         if kind is RewardShape.LOG:
             return cls(kind, center, spread, _f32(float(torch.quantile(log_q, floor_quantile)) - float(floor_margin)))
         factor = spread if scale == "spread" else scale
@@ -180,8 +210,11 @@ class DensityRewardShape:
         floor_quantile: float = 0.01,
         floor_margin: float = 20.0,
         scale: float | str = 1.0,
-        absorbing: str = "perturbed",
+        spread_noise: float | None = 0.1,
+        absorbing: str = "off_support",
         absorbing_noise: float = 1.0,
+        absorbing_quantile: float = 0.05,
+        random_transitions: TensorDictBase | None = None,
         seed: int = 0,
         observation_key: NestedKey = "observation",
         action_key: NestedKey = "action",
@@ -189,26 +222,63 @@ class DensityRewardShape:
         """:meth:`from_log_probs` of ``density``'s ``log q`` on the expert's own pairs.
 
         Keyword Args:
-            absorbing: ``"perturbed"`` (default) or ``"floor"`` (see :attr:`absorbing`). The floor
-                is many times any reward a policy collects, and SAC's critic diverged with it
-                (measured in the design notes, "Early termination: absorbing states").
-            absorbing_noise: ``"perturbed"``: the noise, in expert standard deviations per
-                dimension. Default ``1.0``.
-            seed: seeds that noise.
+            spread_noise: ``ROBUST``: the perturbation, in expert standard deviations per
+                dimension, whose ``log q`` bounds the spread from below (``perturbed_log_q`` of
+                :meth:`from_log_probs`); ``None``: the interquartile spread alone. Default ``0.1``,
+                the diagnostic's "near the expert" group.
+            absorbing: one of :data:`ABSORBING_MODES`. Default ``"off_support"``: a fall is worth
+                the lower of the perturbed expert's median reward and the random policy's
+                ``absorbing_quantile`` reward, so it is never worth more than staying off the
+                support, whether the states a random policy reaches lie near the expert's
+                (Hopper: its start pose) or far from them (InvertedDoublePendulum), and
+                stays within the scale of the rewards a policy collects. ``"floor"`` is many
+                times any reward a policy collects, and SAC's critic diverged with it (measured
+                in the design notes, "Early termination: absorbing states").
+            absorbing_noise: ``"perturbed"``/``"off_support"``: the noise, in expert standard
+                deviations per dimension. Default ``1.0``.
+            absorbing_quantile: ``"random"``/``"off_support"``: the quantile of the random
+                policy's rewards. Default ``0.05``: a fall is worth less than 95 % of a random
+                policy's steps.
+            random_transitions: the random policy's flat transitions
+                (:func:`~torchrl_ndi.data.random_policy_transitions`); needed by ``"random"`` and
+                ``"off_support"``.
+            seed: seeds the perturbations.
+
+        Raises:
+            ValueError: an unknown ``absorbing`` mode, or ``"random"``/``"off_support"`` without
+                ``random_transitions``.
         """
+        if absorbing not in ABSORBING_MODES:
+            raise ValueError(f"absorbing must be one of {ABSORBING_MODES}, got {absorbing!r}.")
+        if absorbing in ("random", "off_support") and random_transitions is None:
+            raise ValueError(f"absorbing={absorbing!r} reads the random policy's rewards: pass "
+                             "random_transitions=torchrl_ndi.data.random_policy_transitions(env), or choose "
+                             "absorbing='perturbed' (expert data only).")
+        if not 0.0 <= absorbing_quantile <= 0.5:
+            raise ValueError(f"absorbing_quantile must be in [0, 0.5], got {absorbing_quantile}.")
         log_q = expert_log_probs(density, demonstrations, observation_key=observation_key, action_key=action_key)
+        obs, act = demonstrations.get(observation_key), demonstrations.get(action_key)
+        g = torch.Generator(device=obs.device).manual_seed(int(seed))
+
+        def perturbed_log_q(noise: float) -> torch.Tensor:
+            with density.scoring():
+                return density.log_prob(*perturb_pairs(obs, act, noise, generator=g)).reshape(-1)
+
+        robust = _as_kind(kind) is RewardShape.ROBUST
+        near = perturbed_log_q(spread_noise) if robust and spread_noise is not None else None
         shape = cls.from_log_probs(log_q, kind=kind, floor_quantile=floor_quantile, floor_margin=floor_margin,
-                                   scale=scale)
+                                   scale=scale, perturbed_log_q=near)
         if absorbing == "floor":
             return shape
-        if absorbing != "perturbed":
-            raise ValueError(f"absorbing must be 'floor' or 'perturbed', got {absorbing!r}.")
-        obs = demonstrations.get(observation_key)
-        g = torch.Generator(device=obs.device).manual_seed(int(seed))
-        noisy = perturb_pairs(obs, demonstrations.get(action_key), absorbing_noise, generator=g)
-        with torch.no_grad():
-            r = shape(density.log_prob(*noisy).reshape(-1))
-        return dataclasses.replace(shape, absorbing=max(_f32(float(r.median())), shape.floor))
+        candidates = []
+        if absorbing in ("perturbed", "off_support"):
+            candidates.append(float(shape(perturbed_log_q(absorbing_noise)).median()))
+        if absorbing in ("random", "off_support"):
+            with density.scoring():
+                r = shape(density.log_prob(random_transitions.get(observation_key).to(obs.device),
+                                           random_transitions.get(action_key).to(act.device)).reshape(-1))
+            candidates.append(float(torch.quantile(r.double(), absorbing_quantile)))
+        return dataclasses.replace(shape, absorbing=max(_f32(min(candidates)), shape.floor))
 
     def __call__(self, log_q: torch.Tensor) -> torch.Tensor:
         """The reward of each ``log q`` (same shape)."""
