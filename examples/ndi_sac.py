@@ -100,6 +100,7 @@ def main(cfg: DictConfig) -> float:
     log.info("density reward: %s", reward_shape)
     reward_transform = ndi_reward(density, critic, lambda_f=cfg.reward.lambda_f, gamma=cfg.sac.gamma,
                                   reward_shape=reward_shape, absorbing_states=cfg.reward.absorbing_states,
+                                  absorbing_relative=cfg.reward.absorbing_relative,
                                   mi_marginals=cfg.reward.mi_marginals, cache_density_reward=cfg.reward.cache_density)
 
     # ---- Environments, and a check of the reward before the long run --------------------------

@@ -87,14 +87,19 @@ def evaluate_policy(
         imitation = [chunk.sum().item() for chunk in torch.split(scored, lengths)]
         absorbing = _absorbing_part(imitation_reward)
         if absorbing is not None:
-            # the transform gave each fall the discounted value of its absorbing tail, right for
-            # SAC's targets; an undiscounted episode sum must instead charge the absorbing reward
-            # for every step the episode did not live, or a policy that falls at once (a short
-            # sum of negative rewards) outscores one that imitates for the whole episode
+            # the transform gave each fall the discounted value of its absorbing tail (or, in
+            # relative form, measured every reward from the absorbing one), right for SAC's
+            # targets; an undiscounted episode sum of the rewards themselves must instead charge
+            # the absorbing reward for every step the episode did not live, or a policy that falls
+            # at once (a short sum of negative rewards) outscores one that imitates for the whole
+            # episode
             for i, rollout in enumerate(rollouts):
+                if absorbing.relative:
+                    imitation[i] += absorbing.absorbing_reward * lengths[i]
                 if bool(rollout["next", absorbing.terminated_key].reshape(-1)[-1]):
-                    imitation[i] += (absorbing.absorbing_reward * (max_steps - lengths[i])
-                                     - absorbing.gamma * absorbing.absorbing_value)
+                    imitation[i] += absorbing.absorbing_reward * (max_steps - lengths[i])
+                    if not absorbing.relative:
+                        imitation[i] -= absorbing.gamma * absorbing.absorbing_value
     return EvaluationResult(
         returns=torch.tensor(returns),
         lengths=torch.tensor(lengths),

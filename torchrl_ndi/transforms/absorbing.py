@@ -36,6 +36,19 @@ class AbsorbingStateReward(Transform):
     SAC's entropy bonus is not paid in the absorbing state (as in DAC, where the
     absorbing state's action is irrelevant).
 
+    With ``relative=True`` (the default) the same values are kept in a better-conditioned
+    form: every reward is measured from the absorbing reward, ``r_t - absorbing_reward``,
+    and a terminated transition earns just that (the absorbing state is then worth 0, so
+    masking the bootstrap at termination is exact). Every return of the infinite-horizon
+    task, and so every soft Q-value, moves by the same constant
+    ``-absorbing_reward / (1 - gamma)``: the optimal policy and every advantage are unchanged.
+    What changes is what the critic must fit: in absolute form, on a task where an untrained
+    policy falls within a few steps, every Q-value starts near ``absorbing_reward / (1 - gamma)``
+    (-1290 for an absorbing reward of -12.9) and the few nats that separate a good action from
+    a bad one sit on that offset; SAC's critic diverged there (issue 15,
+    ``docs/source/design.rst``). In relative form the values start near 0 and grow as the
+    policy learns to stay alive, as they do on a task's own reward with its alive bonus.
+
     Place it after the reward terms (last in a :class:`~torchrl.envs.Compose`).
 
     Args:
@@ -46,16 +59,22 @@ class AbsorbingStateReward(Transform):
         reward_key: the reward entry inside ``"next"``. Default ``"reward"``.
         terminated_key: the termination flag inside ``"next"``. Default ``"terminated"``.
         floor: clip every reward from below at ``absorbing_reward``. Default ``True``.
+        relative: measure every reward from ``absorbing_reward`` (see above). Default ``True``;
+            ``False`` gives the absolute form, ``r_t + gamma * absorbing_reward / (1 - gamma)``
+            at termination.
 
     Examples:
         >>> import torch
         >>> from tensordict import TensorDict
         >>> from torchrl_ndi.transforms import AbsorbingStateReward
-        >>> t = AbsorbingStateReward(-10.0, gamma=0.9)
         >>> nxt = TensorDict(reward=torch.tensor([[1.0], [1.0]]),
         ...                  terminated=torch.tensor([[False], [True]]), batch_size=[2])
-        >>> t(TensorDict(next=nxt, batch_size=[2]))["next", "reward"].squeeze(-1)
+        >>> absolute = AbsorbingStateReward(-10.0, gamma=0.9, relative=False)
+        >>> absolute(TensorDict(next=nxt.clone(), batch_size=[2]))["next", "reward"].squeeze(-1)
         tensor([  1., -89.])
+        >>> relative = AbsorbingStateReward(-10.0, gamma=0.9)  # every value 100 higher
+        >>> relative(TensorDict(next=nxt.clone(), batch_size=[2]))["next", "reward"].squeeze(-1)
+        tensor([11., 11.])
     """
 
     def __init__(
@@ -66,6 +85,7 @@ class AbsorbingStateReward(Transform):
         reward_key: NestedKey = "reward",
         terminated_key: NestedKey = "terminated",
         floor: bool = True,
+        relative: bool = True,
     ) -> None:
         if not 0 <= gamma < 1:
             raise ValueError(f"gamma must be in [0, 1) for the absorbing value to be finite, got {gamma}.")
@@ -77,10 +97,14 @@ class AbsorbingStateReward(Transform):
         self.reward_key = reward_key
         self.terminated_key = terminated_key
         self.floor = bool(floor)
+        self.relative = bool(relative)
 
     @property
     def absorbing_value(self) -> float:
-        """Value of the absorbing state: ``absorbing_reward / (1 - gamma)``."""
+        """Value of the absorbing state in absolute form: ``absorbing_reward / (1 - gamma)``.
+
+        In relative form (``relative=True``) it is 0, and every value is this much lower.
+        """
         return self.absorbing_reward / (1.0 - self.gamma)
 
     def _add_absorbing_tail(self, next_tensordict: TensorDictBase) -> TensorDictBase:
@@ -94,8 +118,11 @@ class AbsorbingStateReward(Transform):
             )
         if self.floor:
             reward = reward.clamp_min(self.absorbing_reward)
-        tail = self.gamma * self.absorbing_value
-        reward = torch.where(terminated.reshape(reward.shape), reward + tail, reward)
+        if self.relative:
+            reward = reward - self.absorbing_reward
+        else:
+            tail = self.gamma * self.absorbing_value
+            reward = torch.where(terminated.reshape(reward.shape), reward + tail, reward)
         next_tensordict.set(self.reward_key, reward)
         return next_tensordict
 
@@ -109,4 +136,5 @@ class AbsorbingStateReward(Transform):
         return self._add_absorbing_tail(next_tensordict)
 
     def extra_repr(self) -> str:
-        return f"absorbing_reward={self.absorbing_reward}, gamma={self.gamma}, floor={self.floor}"
+        return (f"absorbing_reward={self.absorbing_reward}, gamma={self.gamma}, floor={self.floor}, "
+                f"relative={self.relative}")

@@ -57,6 +57,7 @@ def ndi_reward(
     reward_shape: DensityRewardShape | None = None,
     reward_floor: float | None = None,
     absorbing_states: bool = True,
+    absorbing_relative: bool = True,
     mi_marginals: MIMarginals | str = MIMarginals.RECENT,
     cache_density_reward: bool = True,
 ) -> Compose:
@@ -85,6 +86,10 @@ def ndi_reward(
             absorbing-state reward (see :func:`density_reward_floor`); ``None`` for no clip.
         absorbing_states: add :class:`~torchrl_ndi.transforms.AbsorbingStateReward` (needs
             ``reward_shape`` or ``reward_floor``).
+        absorbing_relative: rewards measured from the absorbing reward, the absorbing state
+            worth 0 (``relative`` of :class:`~torchrl_ndi.transforms.AbsorbingStateReward`: the
+            same policy, every value shifted by one constant, a critic that does not diverge on
+            tasks an untrained policy falls in). Default ``True``.
         mi_marginals: where the MI term's marginals come from (:class:`~torchrl_ndi.transforms.MIMarginals`).
         cache_density_reward: on a replay buffer, compute ``log q`` once per transition when it
             is written (stored at ``("next", "density_reward")``) rather than at every sample;
@@ -126,5 +131,5 @@ def ndi_reward(
                 "density_reward_floor(density, demonstrations, margin=...)."
             )
         # an absorbing reward above the floor is not a clip: states worse than a fall stay sloped
-        parts.append(AbsorbingStateReward(floor, gamma=gamma, floor=clip))
+        parts.append(AbsorbingStateReward(floor, gamma=gamma, floor=clip, relative=absorbing_relative))
     return Compose(*parts)
