@@ -157,7 +157,9 @@ def test_mi_term_stays_small_off_a_narrow_experts_support():
     critic.fit_standardization(expert)
     steps = torch.randn(256, 3).cumsum(0) * 0.1  # a random walk far from the expert's support
     states, next_states = steps[:-1], steps[1:]
-    r_expert_units = 0.005 * mi_reward_terms(critic, states, next_states, gamma=0.99)
+    untruncated = GaussianKernelCritic(3, max_distance=math.inf)
+    untruncated.fit_standardization(expert)
+    r_expert_units = 0.005 * mi_reward_terms(untruncated, states, next_states, gamma=0.99)
     t = MIReward(critic, lambda_f=0.005)
     r = t.term(TensorDict(observation=states, batch_size=[255]),
                TensorDict(observation=next_states, batch_size=[255])).squeeze(-1)
@@ -190,3 +192,29 @@ def test_marginal_units_make_the_mi_term_blind_to_the_occupancys_scale():
     own = [mean_rf("marginals", s) for s in (1e-3, 1.0, 10.0)]
     assert max(own) - min(own) < 0.05
     assert mean_rf("critic", 1e-3) < mean_rf("critic", 1.0) - 0.5
+
+
+def test_a_jump_where_the_recent_states_do_not_vary_keeps_the_mi_term_bounded():
+    # issue 15, InvertedDoublePendulum-v5: one coordinate was constant over the recent-policy
+    # memory, and an older transition that moved in it made lambda_f * r_f about -1e10
+    g = torch.Generator().manual_seed(0)
+    memory = torch.randn(1000, 4, generator=g) * torch.tensor([1.0, 1.0, 1.0, 0.0])  # last one constant
+    s = torch.randn(64, 4, generator=g) * torch.tensor([1.0, 1.0, 1.0, 0.0])
+    nxt = s + 0.1 * torch.randn(64, 4, generator=g) * torch.tensor([1.0, 1.0, 1.0, 0.0])
+    nxt[0, 3] = 2.0  # a jump in the constant coordinate
+    batch = TensorDict(observation=s, next=TensorDict(observation=nxt, reward=torch.zeros(64, 1), batch_size=[64]),
+                       batch_size=[64])
+    memory_td = TensorDict(observation=memory[:-1], next=TensorDict(observation=memory[1:], batch_size=[999]),
+                           batch_size=[999])
+
+    def r(critic):
+        t = MIReward(critic, lambda_f=0.005, gamma=0.99)
+        t.inv(memory_td)
+        return t(batch.clone())["next", "reward"].squeeze(-1)
+
+    assert r(GaussianKernelCritic(4, max_distance=math.inf))[0] < -1e6  # the defect
+    bounded = r(GaussianKernelCritic(4))
+    bound = 0.005 * 0.99 * (1.0 - 12.5 - 2.0)  # lambda_f (gamma (offset - 5^2 / 2) - 2 gamma)
+    assert bounded.min() >= bound - 1e-6 and bounded[0] < bounded[1:].min()  # bounded, still the worst
+    with pytest.raises(ValueError, match="max_distance"):
+        GaussianKernelCritic(4, max_distance=0.0)

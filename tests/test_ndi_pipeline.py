@@ -39,8 +39,8 @@ def test_sac_loss_reads_the_ndi_reward_from_the_replay_buffer():
     expected = made.log_prob(batch["observation"], batch["action"]).clamp_min(floor) + 0.005 * mi_reward_terms(
         critic, batch["observation"], batch["next", "observation"], gamma=0.99, marginal_states=data["observation"],
         marginal_next_states=data["next", "observation"], standardization=(pool.mean(0), pool.std(0)))
-    expected = torch.where(batch["next", "terminated"].squeeze(-1), expected + 0.99 * floor / 0.01, expected)
-    torch.testing.assert_close(batch["next", "reward"].squeeze(-1), expected)
+    # absorbing states in relative form: every reward measured from the absorbing one (the floor here)
+    torch.testing.assert_close(batch["next", "reward"].squeeze(-1), expected - floor)
 
     # SACLoss's critic target moves with the reward key the transforms wrote
     raw = batch.clone()
@@ -62,7 +62,7 @@ def test_ndi_reward_on_env_passes_check_env_specs():
     check_env_specs(env)
     td = env.rollout(30)
     assert torch.isfinite(td["next", "reward"]).all()
-    assert (td["next", "reward"] >= floor).all()
+    assert (td["next", "reward"] >= 0.0).all()  # clipped at the floor, then measured from it (relative form)
 
 
 def test_fused_adam_follows_the_reference_update():

@@ -63,7 +63,9 @@ class MICritic(Standardized, nn.Module):
 
 
 class GaussianKernelCritic(MICritic):
-    """Fixed critic ``f(x, y) = offset - ||y - x||^2 / (2 bandwidth^2 D)`` on standardised states.
+    """Fixed critic ``f(x, y) = offset - min(||y - x||^2 / (2 bandwidth^2 D), max_distance^2 / 2)``.
+
+    On standardised states.
 
     The paper's fixed critic (its Eq. 12) is not given in the appendix; this is our
     choice, stated here. ``exp f`` is a Gaussian kernel of the standardised state
@@ -80,12 +82,23 @@ class GaussianKernelCritic(MICritic):
     376-D Humanoid. ``offset = 1`` matches the ``+1`` of the optimal NWJ critic, so
     ``exp(f) / e <= 1`` and the marginal term lies in ``[-2 gamma, 0]``.
 
+    Beyond ``max_distance`` bandwidths (root mean square over dimensions) two states count as
+    unrelated and ``f`` stops falling, so the MI reward is bounded below as well (by
+    ``gamma (offset - max_distance^2 / 2) - 2 gamma e^(offset - 1)``: -13.4 for the defaults).
+    Any critic gives a valid lower bound on the mutual information, and the kernel is already
+    ``exp(-12.5)`` at the default of 5, so the truncation changes the marginal term by less
+    than ``4e-6`` per pair. Without it, one transition that jumped in a coordinate where the
+    policy's recent states barely vary made ``lambda_f r_f`` about ``-1e10`` on
+    InvertedDoublePendulum-v5 (issue 15), and SAC's critic never recovered.
+
     Args:
         state_dim: size of the state.
 
     Keyword Args:
         bandwidth: kernel width in (per-dimension) standard deviations. Default ``1.0``.
         offset: the constant ``c`` added to the critic. Default ``1.0``.
+        max_distance: where the critic stops falling, in bandwidths. Default ``5.0``;
+            ``math.inf`` gives the untruncated kernel.
 
     Examples:
         >>> import torch
@@ -95,12 +108,16 @@ class GaussianKernelCritic(MICritic):
         tensor([1.])
     """
 
-    def __init__(self, state_dim: int, *, bandwidth: float = 1.0, offset: float = 1.0) -> None:
+    def __init__(self, state_dim: int, *, bandwidth: float = 1.0, offset: float = 1.0,
+                 max_distance: float = 5.0) -> None:
         super().__init__(state_dim)
         if bandwidth <= 0:
             raise ValueError(f"bandwidth must be > 0, got {bandwidth}.")
+        if not max_distance > 0:
+            raise ValueError(f"max_distance must be > 0 (math.inf: no truncation), got {max_distance}.")
         self.bandwidth = float(bandwidth)
         self.offset = float(offset)
+        self.max_distance = float(max_distance)
 
     @classmethod
     def density_ratio_on_grid(cls, cells: torch.Tensor, *, bandwidth: float = 0.5) -> GaussianKernelCritic:
@@ -139,7 +156,7 @@ class GaussianKernelCritic(MICritic):
         """
         if cells.ndim != 2 or cells.shape[0] < 2:
             raise ValueError(f"cells must be [N, D] with N >= 2 free cells, got shape {tuple(cells.shape)}.")
-        critic = cls(cells.shape[-1], bandwidth=bandwidth)
+        critic = cls(cells.shape[-1], bandwidth=bandwidth, max_distance=math.inf)  # a grid's distances are bounded
         dim = cells.shape[-1]
         radius = int(math.ceil(8 * bandwidth * math.sqrt(dim)))
         steps = torch.arange(-radius, radius + 1, dtype=torch.float64)
@@ -148,8 +165,8 @@ class GaussianKernelCritic(MICritic):
         return critic
 
     def pairwise_standardized(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-        sq = torch.cdist(x, y).pow(2)
-        return self.offset - sq / (2 * self.bandwidth**2 * self.state_dim)
+        sq = torch.cdist(x, y).pow(2) / (2 * self.bandwidth**2 * self.state_dim)
+        return self.offset - sq.clamp_max(self.max_distance**2 / 2)
 
 
 class LearnedCritic(MICritic):
