@@ -41,6 +41,10 @@ VARIANTS: dict[str, list[str]] = {
     "expert-replay+absorbing-perturbed": ["expert_replay.fraction=0.5", "reward.absorbing_reward=perturbed"],
     "absorbing-perturbed": ["reward.absorbing_reward=perturbed"],
     "expert-replay+critic-layer-norm": ["expert_replay.fraction=0.5", "sac.critic_layer_norm=true"],
+    # plain NDI with the defaults of 2026-12-18 spelled out, so later default changes do not relabel it:
+    # the off_support absorbing reward in relative form (the spread and the truncated MI critic have
+    # no switch here; they are the defaults since commits 2569d49 and d07e81f)
+    "off-support-relative": ["reward.absorbing_reward=off_support", "reward.absorbing_relative=true"],
 }
 #: Hopper's protocol: 1000-step episodes, evaluation and checkpoint every 10k steps, 1 thread.
 PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.interval=10000", "threads=1",
