@@ -28,10 +28,13 @@ class AbsorbingStateReward(Transform):
     with the ``terminated`` flag left set (no bootstrap from the terminal observation:
     the absorbing tail is already in the reward). With ``floor=True`` every other reward
     is clipped from below at ``absorbing_reward``, which guarantees that no way of
-    staying alive is worth less than falling: termination is never rewarded. The
-    natural choice of ``absorbing_reward`` is the lowest reward the imitation reward can
-    give, e.g. the ``clip_min`` of :class:`~torchrl_ndi.transforms.DensityReward`: the
-    expert never visits the absorbing state, so its density there is as low as it gets.
+    staying alive is worth less than falling: termination is never rewarded. For a
+    bounded reward (GAIL's, RED's) ``absorbing_reward`` is its lower bound. For NDI's density
+    reward the lower bound is many times what a policy collects, and
+    :meth:`DensityRewardShape.from_demonstrations
+    <torchrl_ndi.transforms.DensityRewardShape.from_demonstrations>` chooses it from the
+    perturbed expert's and a random policy's rewards instead (``absorbing="off_support"``),
+    without the clip.
 
     SAC's entropy bonus is not paid in the absorbing state (as in DAC, where the
     absorbing state's action is irrelevant).
