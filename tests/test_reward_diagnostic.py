@@ -50,3 +50,22 @@ def test_bad_arguments(demos):
     with pytest.raises(ValueError, match="not finite"):
         diagnose_reward(lambda o, a: o[:, 0] / 0.0 * 0.0, demos, make_env(POINT_REACH_ID), random_episodes=1,
                         max_steps=5)
+
+
+def test_a_fall_worth_more_than_most_random_steps_is_flagged(demos):
+    # issue 15, InvertedDoublePendulum-v5: the absorbing reward (-11.8) was above 91 % of a random
+    # policy's steps, and NDI learned to fall; the check names the share
+    from torchrl_ndi.data import random_policy_transitions
+
+    env = make_env(POINT_REACH_ID)
+    rand = random_policy_transitions(env, episodes=4, max_steps=50, seed=0)
+    reward = _distance_reward(demos)
+    r_rand = reward(rand["observation"], rand["action"])
+    low, high = float(r_rand.quantile(0.05)), float(r_rand.quantile(0.5))
+    good = diagnose_reward(reward, demos, env, absorbing=low, random_transitions=rand)
+    bad = diagnose_reward(reward, demos, env, absorbing=high, random_transitions=rand)
+    name = next(k for k in bad.checks if k.startswith("a fall is worth less"))
+    assert good.passed and not bad.checks[name] and "(50 %)" in name
+    assert f"absorbing reward (per step after a fall): {high}" in bad.to_markdown()
+    # the given transitions are the random group (nothing rolled out again)
+    assert good.groups[-1].count == rand.shape[0]
