@@ -121,7 +121,10 @@ def report(args: argparse.Namespace) -> None:
               "(alpha log pi - Q). Every NDI reward is <= 0 (plus at most 0.005 of MI term) and the entropy "
               "bonus -alpha log pi averages at most alpha log 8 on Hopper's [-1, 1]^3 actions, so a true "
               "soft value is at most about (0.005 + 2.08 alpha) / (1 - gamma), 210 alpha at gamma 0.99 "
-              "(each run's temperature: curves/<run>/train/alpha.csv).", "",
+              "(each run's temperature: curves/<run>/train/alpha.csv). Rows in relative absorbing form "
+              "(off-support-relative) measure every reward from the absorbing reward r_abs, which shifts "
+              "every value, and the bound, by -r_abs / (1 - gamma): about 190 for MADE on Hopper-v5 "
+              "(r_abs about -1.9, run folder's reward_diagnostic.md).", "",
               "| row | seeds | last step | last return per seed | best return per seed | steps to 0.9 per seed "
               "| peak Q per seed |",
               "|---|---|---|---|---|---|---|"]
