@@ -109,7 +109,10 @@ def run_sb3(args: argparse.Namespace, folder: Path) -> None:
             f.write(f"{state['frames']},{value}\n")
         print(f"frames {state['frames']}: eval return {value:.1f}, "
               f"{state['frames'] / (time.perf_counter() - start):.1f} fps", flush=True)
-        if state["frames"] % CHECKPOINT_INTERVAL == 0 or state["frames"] >= args.frames:
+        # at the first evaluation past each multiple of the interval (the chunks are evaluation-sized:
+        # a test for exact multiples checkpointed only every 50k)
+        crossed = state["frames"] // CHECKPOINT_INTERVAL > (state["frames"] - chunk) // CHECKPOINT_INTERVAL
+        if crossed or state["frames"] >= args.frames:
             model.save(folder / "model.tmp.zip")
             model.save_replay_buffer(folder / "buffer.tmp.pkl")
             os.replace(folder / "model.tmp.zip", model_path)
