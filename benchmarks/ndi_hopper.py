@@ -45,6 +45,8 @@ VARIANTS: dict[str, list[str]] = {
     # the off_support absorbing reward in relative form (the spread and the truncated MI critic have
     # no switch here; they are the defaults since commits 2569d49 and d07e81f)
     "off-support-relative": ["reward.absorbing_reward=off_support", "reward.absorbing_relative=true"],
+    "expert-replay+off-support-relative": ["expert_replay.fraction=0.5", "reward.absorbing_reward=off_support",
+                                           "reward.absorbing_relative=true"],
 }
 #: Hopper's protocol: 1000-step episodes, evaluation and checkpoint every 10k steps, 1 thread.
 PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.interval=10000", "threads=1",
