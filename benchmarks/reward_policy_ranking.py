@@ -37,10 +37,8 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_ndi.atomic_io import atomic_write_text
 from torchrl_ndi.data import perturb_pairs
-from torchrl_ndi.density import MADE, EnergyModel
 from torchrl_ndi.experts import expert_demonstrations, load_expert_policy
-from torchrl_ndi.objectives import DensityNLLLoss, SlicedScoreMatchingLoss
-from torchrl_ndi.training import fit_density
+from torchrl_ndi.training import fit_density, make_density_loss
 from torchrl_ndi.transforms import DensityRewardShape
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -124,16 +122,11 @@ def fit(env_id: str, model: str, seed: int, smoothing: float = 0.0, copies: int 
         train = TensorDict(observation=torch.cat([o for o, _ in pairs]), action=torch.cat([a for _, a in pairs]),
                            batch_size=[copies * demos.numel()])
     torch.manual_seed(seed)
-    if model == "made":
-        density = MADE(obs_dim, act_dim, hidden_sizes=(256, 256), spectral_norm=True)
-        loss = DensityNLLLoss(density)
-    else:
-        density = EnergyModel(obs_dim, act_dim, hidden_sizes=(256, 256), spectral_norm=True)
-        loss = SlicedScoreMatchingLoss(density)
+    loss = make_density_loss(model, obs_dim, act_dim)  # 256 x 256, spectral norm
     # the same number of gradient steps as on the plain pairs
     fit_density(loss, train, epochs=200 // (copies if smoothing > 0 else 1), batch_size=256, lr=1e-4,
                 validation_fraction=0.1, seed=seed, progress=False)
-    return density.eval(), demos
+    return loss.density.eval(), demos
 
 
 def shapes(density, demos) -> dict[str, DensityRewardShape]:

@@ -29,12 +29,10 @@ from sac_throughput import ROOT, report_header  # noqa: E402
 
 from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
 from torchrl_ndi.data import random_policy_transitions  # noqa: E402
-from torchrl_ndi.density import MADE, EnergyModel  # noqa: E402
 from torchrl_ndi.envs import POINT_REACH_ID, make_env  # noqa: E402
 from torchrl_ndi.experts import expert_demonstrations  # noqa: E402
 from torchrl_ndi.metrics import diagnose_reward  # noqa: E402
-from torchrl_ndi.objectives import DensityNLLLoss, SlicedScoreMatchingLoss  # noqa: E402
-from torchrl_ndi.training import fit_density  # noqa: E402
+from torchrl_ndi.training import fit_density, make_density_loss  # noqa: E402
 from torchrl_ndi.transforms import DensityReward, DensityRewardShape  # noqa: E402
 
 TASKS = (POINT_REACH_ID, "InvertedPendulum-v5", "InvertedDoublePendulum-v5", "Hopper-v5", "Walker2d-v5")
@@ -45,17 +43,12 @@ def fitted_density(task: str, model: str, seed: int):
     cfg = OmegaConf.load(ROOT / "examples" / "config" / "ndi_sac.yaml").density
     demos = expert_demonstrations(task, num_trajectories=1, seed=seed)
     torch.manual_seed(seed)
-    dims = demos["observation"].shape[-1], demos["action"].shape[-1]
-    if model == "made":
-        density = MADE(*dims, hidden_sizes=tuple(cfg.hidden_sizes), num_components=cfg.num_components,
-                       spectral_norm=cfg.spectral_norm)
-        loss = DensityNLLLoss(density)
-    else:
-        density = EnergyModel(*dims, hidden_sizes=tuple(cfg.hidden_sizes), spectral_norm=cfg.spectral_norm)
-        loss = SlicedScoreMatchingLoss(density, variant=cfg.ssm_variant)
+    loss = make_density_loss(model, demos["observation"].shape[-1], demos["action"].shape[-1],
+                             hidden_sizes=cfg.hidden_sizes, num_components=cfg.num_components,
+                             spectral_norm=cfg.spectral_norm, ssm_variant=cfg.ssm_variant)
     fit_density(loss, demos, epochs=cfg.epochs, batch_size=cfg.batch_size, lr=cfg.lr,
                 validation_fraction=cfg.validation_fraction, seed=seed, progress=False)
-    return density.eval(), demos
+    return loss.density.eval(), demos
 
 
 def rows(task: str, model: str, seed: int) -> list[str]:
@@ -67,11 +60,10 @@ def rows(task: str, model: str, seed: int) -> list[str]:
         shape = DensityRewardShape.from_demonstrations(density, demos, random_transitions=rand, seed=seed, **kwargs)
         d = diagnose_reward(DensityReward(density, shape=shape).reward, demos, env, floor=shape.floor,
                             absorbing=shape.absorbing, random_transitions=rand, seed=seed)
-        r = DensityReward(density, shape=shape).reward(rand["observation"], rand["action"]).reshape(-1)
         random_group = d.groups[-1]
         out.append(f"| {task} | {model} | {name} | {shape.spread:.4g} | {shape.absorbing:.2f} | "
                    f"{random_group.median:.2f} | {100 * random_group.at_floor:.0f} % | "
-                   f"{100 * (r > shape.absorbing).float().mean().item():.0f} % | "
+                   f"{100 * d.random_above_absorbing:.0f} % | "
                    f"{sum(d.checks.values())} of {len(d.checks)} |")
     return out
 

@@ -24,9 +24,9 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from torchrl_ndi.data import ExpertReplayMix, random_policy_transitions
 from torchrl_ndi.experts import expert_demonstrations
-from torchrl_ndi.density import MADE, EnergyModel, load_density, save_density
+from torchrl_ndi.density import load_density, save_density
 from torchrl_ndi.envs import make_env
-from torchrl_ndi.objectives import DensityNLLLoss, NWJCriticLoss, SlicedScoreMatchingLoss
+from torchrl_ndi.objectives import NWJCriticLoss
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
     Checkpointer,
@@ -34,6 +34,7 @@ from torchrl_ndi.training import (
     fit_bc,
     fit_density,
     make_collector,
+    make_density_loss,
     make_run_logger,
     progress_bar,
     ReplayBufferState,
@@ -64,17 +65,12 @@ def main(cfg: DictConfig) -> float:
     if density_path.exists():
         density = load_density(density_path, map_location=device)
     else:
-        hidden = tuple(cfg.density.hidden_sizes)
-        if cfg.density.model == "made":
-            density = MADE(obs_dim, act_dim, hidden_sizes=hidden, num_components=cfg.density.num_components,
-                           spectral_norm=cfg.density.spectral_norm).to(device)
-            density_loss = DensityNLLLoss(density)
-        elif cfg.density.model == "ebm":
-            density = EnergyModel(obs_dim, act_dim, hidden_sizes=hidden,
-                                  spectral_norm=cfg.density.spectral_norm).to(device)
-            density_loss = SlicedScoreMatchingLoss(density, variant=cfg.density.ssm_variant)
-        else:
-            raise ValueError(f"density.model must be 'made' or 'ebm', got {cfg.density.model!r}.")
+        # MADE with maximum likelihood, or the EBM with sliced score matching (appendix B)
+        density_loss = make_density_loss(cfg.density.model, obs_dim, act_dim, hidden_sizes=cfg.density.hidden_sizes,
+                                         num_components=cfg.density.num_components,
+                                         spectral_norm=cfg.density.spectral_norm, ssm_variant=cfg.density.ssm_variant,
+                                         device=device)
+        density = density_loss.density
         fit_density(density_loss, demos, epochs=cfg.density.epochs, batch_size=cfg.density.batch_size,
                     lr=cfg.density.lr, validation_fraction=cfg.density.validation_fraction,
                     seed=cfg.seed, progress=cfg.progress)

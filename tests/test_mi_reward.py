@@ -195,8 +195,9 @@ def test_marginal_units_make_the_mi_term_blind_to_the_occupancys_scale():
 
 
 def test_a_jump_where_the_recent_states_do_not_vary_keeps_the_mi_term_bounded():
-    # issue 15, InvertedDoublePendulum-v5: one coordinate was constant over the recent-policy
-    # memory, and an older transition that moved in it made lambda_f * r_f about -1e10
+    # issue 15, InvertedDoublePendulum-v5 (batch means of the SAC reward reached -1e8): a coordinate
+    # constant over the recent-policy memory puts any older transition that moved in it arbitrarily
+    # many marginal units away
     g = torch.Generator().manual_seed(0)
     memory = torch.randn(1000, 4, generator=g) * torch.tensor([1.0, 1.0, 1.0, 0.0])  # last one constant
     s = torch.randn(64, 4, generator=g) * torch.tensor([1.0, 1.0, 1.0, 0.0])

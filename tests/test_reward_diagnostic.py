@@ -66,6 +66,7 @@ def test_a_fall_worth_more_than_most_random_steps_is_flagged(demos):
     bad = diagnose_reward(reward, demos, env, absorbing=high, random_transitions=rand)
     name = next(k for k in bad.checks if k.startswith("a fall is worth less"))
     assert good.passed and not bad.checks[name] and "(50 %)" in name
+    assert bad.random_above_absorbing == pytest.approx(0.5, abs=0.05)
     assert f"absorbing reward (per step after a fall): {high}" in bad.to_markdown()
     # the given transitions are the random group (nothing rolled out again)
     assert good.groups[-1].count == rand.shape[0]

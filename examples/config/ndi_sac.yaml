@@ -43,7 +43,7 @@ reward:
                                  # the critic diverge (issue 15, docs: design)
   absorbing_quantile: 0.05      # random/off_support: a fall is worth less than 95 % of a random policy's steps
   absorbing_relative: true      # every reward measured from the fall's (absorbing state worth 0): the same policy,
-                                # values shifted by one constant, no critic divergence where a policy falls fast
+                                # values shifted by one constant, starting near 0 where a policy falls fast
   diagnose: true        # score expert, perturbed-expert and random pairs first: run folder's reward_diagnostic.md
   cache_density: true   # log q computed once per transition, when it enters the replay buffer
 

@@ -46,6 +46,8 @@ class RewardDiagnostic:
     floor: float | None = None
     absorbing: float | None = None
     """The absorbing state's reward (a fall's, per step), when given."""
+    random_above_absorbing: float | None = None
+    """Share of the random policy's rewards above :attr:`absorbing`, when it is given."""
 
     @property
     def passed(self) -> bool:
@@ -172,7 +174,7 @@ def diagnose_reward(
     if floor is not None:
         checks["under 10 % of the random policy's pairs on the floor"] = stats[-1].at_floor < 0.1
     checks["random policy's pairs distinguished (over half distinct)"] = stats[-1].distinct > 0.5
-    if absorbing is not None:
-        below = (groups["random policy"] > absorbing).float().mean().item()
-        checks[f"a fall is worth less than 90 % of the random policy's steps ({100 * below:.0f} %)"] = below >= 0.9
-    return RewardDiagnostic(stats, auc, checks, floor, absorbing)
+    above = None if absorbing is None else (groups["random policy"] > absorbing).float().mean().item()
+    if above is not None:
+        checks[f"a fall is worth less than 90 % of the random policy's steps ({100 * above:.0f} %)"] = above >= 0.9
+    return RewardDiagnostic(stats, auc, checks, floor, absorbing, above)

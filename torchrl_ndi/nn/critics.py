@@ -87,9 +87,10 @@ class GaussianKernelCritic(MICritic):
     ``gamma (offset - max_distance^2 / 2) - 2 gamma e^(offset - 1)``: -13.4 for the defaults).
     Any critic gives a valid lower bound on the mutual information, and the kernel is already
     ``exp(-12.5)`` at the default of 5, so the truncation changes the marginal term by less
-    than ``4e-6`` per pair. Without it, one transition that jumped in a coordinate where the
-    policy's recent states barely vary made ``lambda_f r_f`` about ``-1e10`` on
-    InvertedDoublePendulum-v5 (issue 15), and SAC's critic never recovered.
+    than ``4e-6`` per pair. Without it, batch means of NDI's SAC reward reached ``-1e8`` on
+    InvertedDoublePendulum-v5 (issue 15; a transition that moves in a coordinate where the
+    policy's recent states barely vary is that many marginal units away), and SAC's critic
+    never recovered.
 
     Args:
         state_dim: size of the state.

@@ -7,9 +7,59 @@ from torchrl.objectives import LossModule
 
 from torchrl_ndi.data.demonstrations import validate_transitions
 from torchrl_ndi.density.base import DensityModel
+from torchrl_ndi.density.ebm import EnergyModel
+from torchrl_ndi.density.made import MADE
+from torchrl_ndi.objectives.density_nll import DensityNLLLoss
+from torchrl_ndi.objectives.score_matching import SlicedScoreMatchingLoss
 from torchrl_ndi.training.supervised import FitResult, fit_loss_module, split_data
 
-__all__ = ["fit_density"]
+__all__ = ["DENSITY_MODELS", "fit_density", "make_density_loss"]
+
+#: The density models :func:`make_density_loss` builds, by name.
+DENSITY_MODELS = ("made", "ebm")
+
+
+def make_density_loss(
+    model: str,
+    observation_dim: int,
+    action_dim: int,
+    *,
+    hidden_sizes: tuple[int, ...] = (256, 256),
+    num_components: int = 1,
+    spectral_norm: bool = True,
+    ssm_variant: str = "ssm_vr",
+    device: str | torch.device | None = None,
+) -> DensityNLLLoss | SlicedScoreMatchingLoss:
+    """A fresh density model and its phase-1 loss: MADE with maximum likelihood, or the EBM with
+    sliced score matching (Kim et al., NeurIPS 2021, appendix B); the model is ``.density``.
+
+    Args:
+        model: ``"made"`` or ``"ebm"`` (:data:`DENSITY_MODELS`).
+        observation_dim, action_dim: sizes of ``s`` and ``a``.
+
+    Keyword Args:
+        hidden_sizes: hidden layers of either model. Default ``(256, 256)``.
+        num_components: MADE only: Gaussians per conditional. Default ``1``.
+        spectral_norm: spectral normalisation on every layer. Default ``True``.
+        ssm_variant: EBM only: the score-matching variant. Default ``"ssm_vr"``.
+        device: where the model lives. Default: torch's default device.
+
+    Examples:
+        >>> from torchrl_ndi.training import make_density_loss
+        >>> loss = make_density_loss("ebm", 3, 1, hidden_sizes=(16, 16))
+        >>> type(loss).__name__, type(loss.density).__name__
+        ('SlicedScoreMatchingLoss', 'EnergyModel')
+    """
+    hidden_sizes = tuple(hidden_sizes)
+    if model == "made":
+        density = MADE(observation_dim, action_dim, hidden_sizes=hidden_sizes, num_components=num_components,
+                       spectral_norm=spectral_norm).to(device)
+        return DensityNLLLoss(density)
+    if model == "ebm":
+        density = EnergyModel(observation_dim, action_dim, hidden_sizes=hidden_sizes,
+                              spectral_norm=spectral_norm).to(device)
+        return SlicedScoreMatchingLoss(density, variant=ssm_variant)
+    raise ValueError(f"model must be one of {DENSITY_MODELS}, got {model!r}.")
 
 
 def fit_density(

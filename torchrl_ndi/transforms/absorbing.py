@@ -48,9 +48,11 @@ class AbsorbingStateReward(Transform):
     What changes is what the critic must fit: in absolute form, on a task where an untrained
     policy falls within a few steps, every Q-value starts near ``absorbing_reward / (1 - gamma)``
     (-1290 for an absorbing reward of -12.9) and the few nats that separate a good action from
-    a bad one sit on that offset; SAC's critic diverged there (issue 15,
-    ``docs/source/design.rst``). In relative form the values start near 0 and grow as the
-    policy learns to stay alive, as they do on a task's own reward with its alive bonus.
+    a bad one sit on that offset. In relative form the values start near 0 and grow as the
+    policy learns to stay alive, as they do on a task's own reward with its alive bonus. The
+    choice rests on that conditioning, not on a measured difference: the runs that diverged
+    on InvertedDoublePendulum-v5 did so in both forms, with the MI term's outliers in both
+    (``docs/source/design.rst``).
 
     Place it after the reward terms (last in a :class:`~torchrl.envs.Compose`).
 

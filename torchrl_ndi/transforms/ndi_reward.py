@@ -88,8 +88,8 @@ def ndi_reward(
             ``reward_shape`` or ``reward_floor``).
         absorbing_relative: rewards measured from the absorbing reward, the absorbing state
             worth 0 (``relative`` of :class:`~torchrl_ndi.transforms.AbsorbingStateReward`: the
-            same policy, every value shifted by one constant, a critic that does not diverge on
-            tasks an untrained policy falls in). Default ``True``.
+            same policy, every value shifted by one constant, values that start near 0 on tasks
+            an untrained policy falls in). Default ``True``.
         mi_marginals: where the MI term's marginals come from (:class:`~torchrl_ndi.transforms.MIMarginals`).
         cache_density_reward: on a replay buffer, compute ``log q`` once per transition when it
             is written (stored at ``("next", "density_reward")``) rather than at every sample;
