@@ -34,6 +34,10 @@ VARIANTS = {
     "ndi+bf16": ("fused", "bfloat16", "separate", False, True, True),
     "ndi+joint": ("fused", "bfloat16", "joint", False, True, True),
     "ndi": ("fused", "bfloat16", "joint", True, True, True),
+    # the defaults since issue 15 (``sac.matmul_dtype=float32``): float32 matmuls, which also avoids
+    # bfloat16's slow path on CPUs without native bfloat16 (AVX2 only: 60x slower matmuls)
+    "sac-default": ("fused", "float32", "joint", True, False, False),
+    "ndi-default": ("fused", "float32", "joint", True, True, True),
 }
 METHODS = ("sb3", *VARIANTS)
 

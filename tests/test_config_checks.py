@@ -138,3 +138,24 @@ def test_episode_limit_defaults_to_the_registration():
         episode_limit("Hopper-v5", 0)
     with pytest.raises(ValueError, match="Unknown Gymnasium env"):
         episode_limit("NoSuchEnv-v0")
+
+
+@pytest.mark.parametrize("name", [n for n in SCRIPT_CONFIGS if n != "export_expert"])
+def test_every_script_runs_on_one_thread_by_default(name, tmp_path):
+    """One torch thread unless asked: a thread per core collapses beside any busy process (issue 16,
+    case 9; ``benchmarks/results/contention.md``), and ``start_run`` applies the setting."""
+    from torchrl_ndi.training import start_run
+
+    overrides = ["run_dir=x"] if name == "select_expert" else []
+    config = _compose(name, overrides)
+    assert config["threads"] == 1
+    if "env" not in config:
+        return
+    before = torch.get_num_threads()
+    try:
+        torch.set_num_threads(2)
+        start = start_run(config, run_dir=tmp_path / name)
+        start.folder.release()
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)

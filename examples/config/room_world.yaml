@@ -38,7 +38,8 @@ logger:
 
 seed: 0
 device: cpu
-threads: 0              # torch intra-op threads; 0 = torch's default (1 per core is best beside other jobs)
+threads: 1              # torch intra-op threads; 0 = torch's default, one per core. 1 because a run
+                        # with a thread per core collapses beside any busy process (docs: performance)
 progress: true
 
 hydra:

@@ -12,7 +12,8 @@ finalist_episodes: 50          # this many, with this env seed, and the winner i
 finalist_seed: 434343          # round (a round-one lead that was luck does not carry over)
 max_steps: 1000
 out: selected_policy.pt        # written inside run_dir, in best_policy.pt's format
-threads: 0                     # torch intra-op threads; 0 = torch's default
+threads: 1              # torch intra-op threads; 0 = torch's default, one per core. 1 because a run
+                        # with a thread per core collapses beside any busy process (docs: performance)
 hydra:
   run:
     dir: ${run_dir}/selection
