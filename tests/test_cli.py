@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -55,3 +56,26 @@ def test_train_refuses_a_bad_setting_in_one_line(tmp_path):
     out = subprocess.run([sys.executable, "-m", "torchrl_ndi", "train", "bc", "bc.epochs=-1",
                           f"logger.log_dir={tmp_path}"], capture_output=True, text=True, timeout=300)
     assert out.returncode == 2 and out.stderr.strip().endswith("bc.epochs=-1: must be an integer > 0 (got -1)")
+
+
+def test_train_runs_from_an_installed_wheel(tmp_path):
+    """A wheel carries the example scripts and configs (``<prefix>/share/torchrl-ndi/examples``), so
+    ``torchrl-ndi train`` works without the source checkout (issue 17, item 4)."""
+    wheels, prefix, work = tmp_path / "wheels", tmp_path / "prefix", tmp_path / "work"
+    work.mkdir()
+    pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "-q"]
+    subprocess.run([*pip, "wheel", str(ROOT), "--no-deps", "--no-build-isolation", "-w", str(wheels)],
+                   check=True, timeout=300)
+    (wheel,) = wheels.glob("torchrl_ndi-*.whl")
+    subprocess.run([*pip, "install", "--no-deps", "--prefix", str(prefix), str(wheel)], check=True, timeout=300)
+    (site,) = prefix.glob("lib/python*/site-packages")
+    env = {**os.environ, "PYTHONPATH": str(site)}  # the wheel's package before the checkout's
+    where = subprocess.run([sys.executable, "-c", "import torchrl_ndi.sweeps as s; print(s.__file__); "
+                            "print(s.default_examples_dir())"], cwd=work, env=env, capture_output=True,
+                           text=True, check=True).stdout.split()
+    assert where[0].startswith(str(site)) and where[1] == str(prefix / "share" / "torchrl-ndi" / "examples")
+    out = subprocess.run([sys.executable, "-m", "torchrl_ndi", "train", "bc", "bc.epochs=2",
+                          "bc.hidden_sizes=[8]", "progress=false", "eval.episodes=2", "logger.log_dir=runs"],
+                         cwd=work, env=env, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert list((work / "runs").rglob("final_policy.pt"))

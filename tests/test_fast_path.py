@@ -227,6 +227,42 @@ def test_joint_and_separate_optimiser_layouts_take_the_same_step():
         SACUpdater(loss, target, optimizer_layout="fused")
 
 
+def test_joint_layout_is_torchrls_group_optimizers():
+    """``optimizer_layout="joint"`` is what TorchRL's SAC script builds with ``group_optimizers``
+    (one Adam over the three parameter groups, one backward of the summed losses): same steps."""
+    from torchrl.objectives import group_optimizers
+
+    results = []
+    for way in ("joint", "group_optimizers"):
+        torch.manual_seed(0)
+        obs, act = _specs()
+        loss, target = make_sac_loss(make_sac_actor(obs, act, hidden_sizes=(16,)),
+                                     make_sac_qvalue(obs, act, hidden_sizes=(16,)), action_spec=act,
+                                     matmul_dtype="float32")
+        if way == "joint":
+            step = SACUpdater(loss, target, optimizer_layout="joint", actor_lr=1e-3, critic_lr=2e-3,
+                              alpha_lr=3e-3).step
+        else:
+            optimizer = group_optimizers(
+                torch.optim.Adam([*loss.actor_network_params.flatten_keys().values()], lr=1e-3, fused=True),
+                torch.optim.Adam([*loss.qvalue_network_params.flatten_keys().values()], lr=2e-3, fused=True),
+                torch.optim.Adam([loss.log_alpha], lr=3e-3, fused=True))
+
+            def step(batch):
+                out = loss(batch)
+                (out["loss_actor"] + out["loss_qvalue"] + out["loss_alpha"]).backward()
+                optimizer.step()
+                optimizer.zero_grad(set_to_none=True)
+                target.step()
+        torch.manual_seed(5)
+        batch = _batch()
+        for _ in range(3):
+            step(batch.clone())
+        results.append([p.detach().clone() for p in _params(loss)])
+    for a, b in zip(*results):
+        assert torch.equal(a, b)
+
+
 @pytest.mark.parametrize("layout", ["separate", "joint"])
 def test_restored_optimisers_keep_the_given_learning_rates_and_the_saved_moments(layout, tmp_path):
     obs, act = _specs()

@@ -7,8 +7,9 @@
     torchrl-ndi export-minari Hopper-v5 --root ~/.minari/datasets   # the shipped demonstrations as a Minari dataset
 
 ``train`` runs the method's example script (they stay the readable, top-to-bottom source of each
-method), so it needs the repository's ``examples/`` folder: the checkout this package was
-installed from, or ``--examples-dir``. ``sweep`` and ``report`` are ``python -m torchrl_ndi.sweeps``.
+method): the source checkout's ``examples/`` folder, or the copy that installing a wheel puts in
+``<prefix>/share/torchrl-ndi/examples`` (:func:`~torchrl_ndi.sweeps.default_examples_dir`), or
+``--examples-dir``. ``sweep`` and ``report`` are ``python -m torchrl_ndi.sweeps``.
 """
 from __future__ import annotations
 
@@ -27,8 +28,10 @@ def _train(args: argparse.Namespace) -> int:
 
     script = Path(args.examples_dir or default_examples_dir()) / METHOD_SCRIPTS[args.method]
     if not script.is_file():
-        sys.stderr.write(f"error: {script} not found: the example scripts live in the source repository's "
-                         "examples/ folder; run from a clone (pip install -e .) or pass --examples-dir.\n")
+        sys.stderr.write(f"error: {script} not found: the example scripts are the repository's examples/ "
+                         "folder, which pip install puts in <prefix>/share/torchrl-ndi/examples; reinstall "
+                         "the package (pip install torchrl-ndi, or pip install -e . in a clone) or pass "
+                         "--examples-dir.\n")
         return 2
     return subprocess.call([sys.executable, str(script), *args.overrides])
 

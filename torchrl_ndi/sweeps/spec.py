@@ -6,6 +6,7 @@ import itertools
 import json
 import os
 import re
+import sysconfig
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,9 +27,32 @@ METHOD_SCRIPTS: dict[str, str] = {
 }
 
 
+#: Where a wheel installs the example scripts and their configs, under the install prefix.
+INSTALLED_EXAMPLES = Path("share") / "torchrl-ndi" / "examples"
+
+
 def default_examples_dir() -> Path:
-    """``examples/`` of the source checkout this package was imported from."""
-    return Path(__file__).resolve().parents[2] / "examples"
+    """The folder of the method scripts: the source checkout's or the copy a wheel installed.
+
+    In order: ``examples/`` next to the package (a clone, ``pip install -e .``); then
+    ``<prefix>/share/torchrl-ndi/examples``, where ``pip install`` of a wheel or an sdist puts
+    them (setup.cfg's ``data_files``), with the prefix found from the package's own location
+    (``<prefix>/lib/pythonX.Y/site-packages/torchrl_ndi``) and then from ``sysconfig``. The
+    first that holds ``ndi_sac.py`` is returned; if none does, the checkout's path, which the
+    callers name in their error.
+
+    Examples:
+        >>> from torchrl_ndi.sweeps import default_examples_dir
+        >>> (default_examples_dir() / "ndi_sac.py").is_file()
+        True
+    """
+    package = Path(__file__).resolve().parents[1]
+    candidates = [package.parent / "examples", package.parents[3] / INSTALLED_EXAMPLES,
+                  Path(sysconfig.get_path("data")) / INSTALLED_EXAMPLES]
+    for folder in candidates:
+        if (folder / METHOD_SCRIPTS["ndi"]).is_file():
+            return folder
+    return candidates[0]
 
 
 def _slug(value: Any) -> str:
