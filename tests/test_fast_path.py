@@ -205,14 +205,18 @@ def test_one_backward_of_the_sum_gives_each_optimiser_its_own_loss_gradient(kind
             assert torch.allclose(a, b, atol=1e-6)
 
 
+def _seeded_small_loss():
+    """The same small fused SAC loss (16 hidden units, float32) and target updater at every call."""
+    torch.manual_seed(0)
+    obs, act = _specs()
+    return make_sac_loss(make_sac_actor(obs, act, hidden_sizes=(16,)), make_sac_qvalue(obs, act, hidden_sizes=(16,)),
+                         action_spec=act, matmul_dtype="float32")
+
+
 def test_joint_and_separate_optimiser_layouts_take_the_same_step():
     results = []
     for layout in ("separate", "joint"):
-        torch.manual_seed(0)
-        obs, act = _specs()
-        loss, target = make_sac_loss(make_sac_actor(obs, act, hidden_sizes=(16,)),
-                                     make_sac_qvalue(obs, act, hidden_sizes=(16,)), action_spec=act,
-                                     matmul_dtype="float32")
+        loss, target = _seeded_small_loss()
         updater = SACUpdater(loss, target, optimizer_layout=layout, actor_lr=1e-3, critic_lr=2e-3, alpha_lr=3e-3)
         torch.manual_seed(5)
         batch = _batch()
@@ -234,11 +238,7 @@ def test_joint_layout_is_torchrls_group_optimizers():
 
     results = []
     for way in ("joint", "group_optimizers"):
-        torch.manual_seed(0)
-        obs, act = _specs()
-        loss, target = make_sac_loss(make_sac_actor(obs, act, hidden_sizes=(16,)),
-                                     make_sac_qvalue(obs, act, hidden_sizes=(16,)), action_spec=act,
-                                     matmul_dtype="float32")
+        loss, target = _seeded_small_loss()
         if way == "joint":
             step = SACUpdater(loss, target, optimizer_layout="joint", actor_lr=1e-3, critic_lr=2e-3,
                               alpha_lr=3e-3).step
