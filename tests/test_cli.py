@@ -3,8 +3,10 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -58,17 +60,35 @@ def test_train_refuses_a_bad_setting_in_one_line(tmp_path):
     assert out.returncode == 2 and out.stderr.strip().endswith("bc.epochs=-1: must be an integer > 0 (got -1)")
 
 
+def _unpack_wheel(wheel: Path, prefix: Path) -> Path:
+    """Installs a pure-Python ``wheel`` under ``prefix`` as pip's install scheme lays it out, and
+    returns its site-packages. By hand, because ``pip install --prefix`` first uninstalls the
+    package from the running environment (here the checkout's editable install)."""
+    site = prefix / "lib" / f"python{sys.version_info.major}.{sys.version_info.minor}" / "site-packages"
+    with zipfile.ZipFile(wheel) as archive:
+        archive.extractall(site)
+    for data in site.glob("*.data/data"):  # setup.cfg's data_files, relative to the prefix
+        shutil.copytree(data, prefix, dirs_exist_ok=True)
+        shutil.rmtree(data.parent)
+    return site
+
+
+def _installed_package_file() -> str:
+    """Where a fresh interpreter of this environment imports ``torchrl_ndi`` from."""
+    return subprocess.run([sys.executable, "-c", "import torchrl_ndi; print(torchrl_ndi.__file__)"], cwd="/",
+                          capture_output=True, text=True, check=True).stdout.strip()
+
+
 def test_train_runs_from_an_installed_wheel(tmp_path):
     """A wheel carries the example scripts and configs (``<prefix>/share/torchrl-ndi/examples``), so
     ``torchrl-ndi train`` works without the source checkout (issue 17, item 4)."""
     wheels, prefix, work = tmp_path / "wheels", tmp_path / "prefix", tmp_path / "work"
     work.mkdir()
-    pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "-q"]
-    subprocess.run([*pip, "wheel", str(ROOT), "--no-deps", "--no-build-isolation", "-w", str(wheels)],
-                   check=True, timeout=300)
+    before = _installed_package_file()
+    subprocess.run([sys.executable, "-m", "pip", "--disable-pip-version-check", "-q", "wheel", str(ROOT),
+                    "--no-deps", "--no-build-isolation", "-w", str(wheels)], check=True, timeout=300)
     (wheel,) = wheels.glob("torchrl_ndi-*.whl")
-    subprocess.run([*pip, "install", "--no-deps", "--prefix", str(prefix), str(wheel)], check=True, timeout=300)
-    (site,) = prefix.glob("lib/python*/site-packages")
+    site = _unpack_wheel(wheel, prefix)
     env = {**os.environ, "PYTHONPATH": str(site)}  # the wheel's package before the checkout's
     where = subprocess.run([sys.executable, "-c", "import torchrl_ndi.sweeps as s; print(s.__file__); "
                             "print(s.default_examples_dir())"], cwd=work, env=env, capture_output=True,
@@ -79,3 +99,4 @@ def test_train_runs_from_an_installed_wheel(tmp_path):
                          cwd=work, env=env, capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
     assert list((work / "runs").rglob("final_policy.pt"))
+    assert _installed_package_file() == before  # the running environment's install is untouched
