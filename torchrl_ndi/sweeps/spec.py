@@ -47,8 +47,10 @@ def default_examples_dir() -> Path:
         True
     """
     package = Path(__file__).resolve().parents[1]
-    candidates = [package.parent / "examples", package.parents[3] / INSTALLED_EXAMPLES,
-                  Path(sysconfig.get_path("data")) / INSTALLED_EXAMPLES]
+    candidates = [package.parent / "examples"]
+    if len(package.parents) > 3:  # <prefix>/lib/pythonX.Y/site-packages/torchrl_ndi
+        candidates.append(package.parents[3] / INSTALLED_EXAMPLES)
+    candidates.append(Path(sysconfig.get_path("data")) / INSTALLED_EXAMPLES)
     for folder in candidates:
         if (folder / METHOD_SCRIPTS["ndi"]).is_file():
             return folder
