@@ -23,7 +23,7 @@ value_dice:
   exploration_sigma: 0.1      # mean action + N(0, 0.1), clipped
   orthogonal_init: true       # kernel_initializer='orthogonal' (actor and nu)
   nu_matmul_dtype: float32    # float32 (the reference); bfloat16 or auto: nu's hidden matmuls in bfloat16,
-                              # 1.2-1.3x the updates/s here (benchmarks/results/value_dice_update*.md), learning not yet compared
+                              # faster on CPUs with native bfloat16 (docs: performance), learning not yet compared
 
 sac:                          # the loop's shared settings (named as in the other scripts)
   total_frames: ${env.frames}  # the env preset's budget; the public code's --max_timesteps is 1e5 for MuJoCo

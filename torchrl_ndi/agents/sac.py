@@ -32,9 +32,8 @@ def make_sac_loss(
     Keyword Args:
         gamma, tau, alpha_init, target_entropy, action_spec: as in TorchRL's ``SACLoss``.
         implementation: ``"fused"`` (default): :class:`~torchrl_ndi.objectives.FusedSACLoss`,
-            the same losses computed as one pass of tensor code (in the NDI loop of
-            ``benchmarks/results/sac_throughput.md``, 1.3x the env steps per second in float32 and
-            1.6x with bfloat16 matmuls); ``"torchrl"``:
+            the same losses computed as one pass of tensor code (faster per update; measured
+            on the :doc:`/performance` page); ``"torchrl"``:
             TorchRL's :class:`~torchrl.objectives.SACLoss` itself (any network structure).
         matmul_dtype: for ``"fused"``: ``"float32"`` (default), ``"bfloat16"``, or
             ``None``/``"auto"`` (bfloat16 where the device multiplies it natively, see

@@ -34,10 +34,9 @@ class StateActionMLP(Standardized, nn.Module):
             :func:`~torchrl_ndi.agents.default_matmul_dtype`). Parameters, standardisation and
             the output layer stay float32 (the output is float32 in every mode), as in
             :class:`~torchrl_ndi.objectives.FusedSACLoss`: a bfloat16 output would round
-            ``nu(s, a) - gamma nu(s', a')`` or a logit to 3 significant digits. On a CPU with
-            AMX, bfloat16 gives ValueDICE 1.32x the updates per second at 1 thread and 1.19x
-            at 2 (``benchmarks/results/value_dice_update*.md``); it is opt-in because its
-            effect on learning has not been measured yet.
+            ``nu(s, a) - gamma nu(s', a')`` or a logit to 3 significant digits. What bfloat16
+            buys depends on the CPU (measured on the :doc:`/performance` page); it is opt-in
+            because its effect on learning has not been measured yet.
 
     Examples:
         >>> import torch

@@ -19,9 +19,8 @@ class TanhNormalSampler(TensorDictModuleBase):
     ``a ~ TanhNormal(loc(s), scale(s))`` -- the same distribution and, for the same torch seed,
     the same draw as the actor -- with the actor's own backbone (the same parameters, so the
     policy the collector runs is always the one being trained) and without building a
-    distribution object or a tensordict per layer. On the 2-core CPU of
-    ``benchmarks/results/sac_throughput.md`` it takes about 140 us a step (Hopper-v5, 256 x 256,
-    median of 5 x 500 calls) where the actor takes about 330.
+    distribution object or a tensordict per layer, so a step costs less than the actor's
+    (measured on the :doc:`/performance` page).
     Under any other exploration type it calls the wrapped actor, so evaluation code is unchanged.
 
     Used by the SAC phase of NDI (Kim et al., "Imitation with Neural Density Models", NeurIPS

@@ -30,9 +30,8 @@ class SACUpdater:
             rule, one ``step`` call: less Python per update). Checkpoints name the optimisers,
             so a run resumes only with the layout it was written with.
         adam_implementation: ``"fused"`` (default: one kernel per parameter group, the same
-            update rule; 1.11x the SAC updates per second of the for-loop one, median of 6, on a
-            2-core CPU: see
-            ``benchmarks/results/adam_variants.md``), ``"foreach"``, or ``"for-loop"`` (torch's
+            update rule, fewer kernel launches; measured by ``benchmarks/adam_variants.py``,
+            results in ``benchmarks/results/adam_variants.md``), ``"foreach"``, or ``"for-loop"`` (torch's
             per-tensor reference implementation, torch's CPU default).
 
     Examples:

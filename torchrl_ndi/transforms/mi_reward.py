@@ -146,8 +146,8 @@ class MIReward(RewardTermTransform):
             1000-step episode of the current policy). Default ``1000``.
         marginal_samples: on a replay buffer, the marginal expectations of each batch are
             means over a fresh uniform subset of this many transitions of the memory (an
-            unbiased estimate). Default ``256``: 1.8x the cost of leave-one-out over a batch of
-            256, where the whole window of 1000 costs 4.0x (``benchmarks/results/mi_reward_cost.md``).
+            unbiased estimate). Default ``256``: a fraction of the whole window's cost
+            (``benchmarks/mi_reward_cost.py``, on the :doc:`/performance` page).
 
     Examples:
         >>> import torch
