@@ -27,16 +27,17 @@ from sac_throughput import report_header  # noqa: E402
 
 import torchrl_ndi.envs  # noqa: E402,F401  (registers Room World)
 from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
-from torchrl_ndi.envs import ROOM_WORLD_ID, room_world_expert_actions, room_world_layout  # noqa: E402
+from torchrl_ndi.envs import ROOM_WORLD_ENV_LAYOUTS, ROOM_WORLD_ID, room_world_expert_actions, room_world_layout  # noqa: E402,E501
 from torchrl_ndi.sweeps import SweepSpec, run_sweep  # noqa: E402
 
 PAPER = {"random": "1.3 ± 0.3", 1.0: "1.5 ± 0.6", 0.1: "3.2 ± 0.9", 0.01: "6.7 ± 2.5", 0.0: "1.4 ± 0.4",
          "expert": "10 ± 0"}
 
 
-def scripted_rooms(policy, episodes: int, seed: int) -> tuple[list[int], list[int], dict[str, int]]:
+def scripted_rooms(policy, episodes: int, seed: int, env_id: str = ROOM_WORLD_ID
+                   ) -> tuple[list[int], list[int], dict[str, int]]:
     """Rooms (start room counted), side rooms and the occupancy of ``episodes`` scripted episodes."""
-    env, rng = gym.make(ROOM_WORLD_ID), np.random.default_rng(seed)
+    env, rng = gym.make(env_id), np.random.default_rng(seed)
     rooms, side, occupancy = [], [], {}
     for _ in range(episodes):
         obs, info = env.reset(seed=int(rng.integers(2**31)))
@@ -53,9 +54,9 @@ def scripted_rooms(policy, episodes: int, seed: int) -> tuple[list[int], list[in
     return rooms, side, occupancy
 
 
-def _grid(occupancy: dict[str, int] | None = None) -> tuple[np.ndarray, tuple[int, int, int, int]]:
+def _grid(layout: str, occupancy: dict[str, int] | None = None) -> tuple[np.ndarray, tuple[int, int, int, int]]:
     """A masked image of the layout (walls masked), or of an occupancy count on it."""
-    cells, _, _ = room_world_layout()
+    cells, _, _ = room_world_layout(layout)
     xs, ys = zip(*cells)
     x0, y0 = min(xs), min(ys)
     img = np.full((max(ys) - y0 + 1, max(xs) - x0 + 1), np.nan)
@@ -64,21 +65,22 @@ def _grid(occupancy: dict[str, int] | None = None) -> tuple[np.ndarray, tuple[in
     return img, (x0 - 0.5, max(xs) + 0.5, y0 - 0.5, max(ys) + 0.5)
 
 
-def plot_layout(path: Path) -> None:
+def plot_layout(path: Path, layout: str) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    cells, start, doors = room_world_layout()
-    img, extent = _grid()
+    cells, start, _ = room_world_layout(layout)
+    img, extent = _grid(layout)
     fig, ax = plt.subplots(figsize=(9, 3.2))
     ax.imshow(np.ma.masked_invalid(img), origin="lower", extent=extent, cmap="Pastel1_r", interpolation="nearest")
     for room in range(1, 11):
         rx, ry = zip(*[c for c, r in cells.items() if r == room])
         ax.text(np.mean(rx), np.mean(ry), str(room), ha="center", va="center", fontsize=9)
     ax.plot(*start, "rs", ms=7, label="start")
-    ax.set_title("Room World: the start room (red; the square is the start cell) on a one-cell pathway (grey) "
-                 "to ten 5 x 5 rooms; walls white", fontsize=10)
+    where = "on a one-cell pathway (grey) to" if layout == "pathway" else "joined by a one-cell pathway (grey) through"
+    ax.set_title(f"Room World ({layout}): the start room (red; the square is the start cell) {where}\n"
+                 "ten 5 x 5 rooms; walls white", fontsize=10)
     ax.set_xticks([])
     ax.set_yticks([])
     ax.legend(loc="lower right", fontsize=8)
@@ -87,14 +89,14 @@ def plot_layout(path: Path) -> None:
     plt.close(fig)
 
 
-def plot_occupancy(maps: dict[str, dict[str, int]], path: Path) -> None:
+def plot_occupancy(maps: dict[str, dict[str, int]], path: Path, layout: str) -> None:
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     fig, axes = plt.subplots(len(maps), 1, figsize=(9, 2.2 * len(maps)), squeeze=False)
     for ax, (label, occupancy) in zip(axes[:, 0], maps.items()):
-        img, extent = _grid(occupancy)
+        img, extent = _grid(layout, occupancy)
         total = np.nansum(img)
         im = ax.imshow(np.ma.masked_invalid(np.log10(1 + img)), origin="lower", extent=extent, cmap="viridis",
                        interpolation="nearest")
@@ -121,16 +123,19 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=20)
     parser.add_argument("--parallel", type=int, default=1)
     parser.add_argument("--results", default=str(ROOT / "benchmarks" / "results" / "room_world_table4"))
+    parser.add_argument("--env", default=ROOM_WORLD_ID, choices=list(ROOM_WORLD_ENV_LAYOUTS),
+                        help="the Room World layout: v0 pathway (default), v1 chain")
     parser.add_argument("--layout-only", action="store_true", help="write layout.png and stop")
     args = parser.parse_args()
     results = Path(args.results)
     results.mkdir(parents=True, exist_ok=True)
-    plot_layout(results / "layout.png")
+    layout = ROOM_WORLD_ENV_LAYOUTS[args.env]
+    plot_layout(results / "layout.png", layout)
     if args.layout_only:
         # the calibration of the layout: the uniform random policy over many episodes
-        rooms, side, _ = scripted_rooms(lambda t, rng: int(rng.integers(4)), 4000, 0)
+        rooms, side, _ = scripted_rooms(lambda t, rng: int(rng.integers(4)), 4000, 0, args.env)
         groups = [float(np.mean(rooms[i::200])) for i in range(200)]
-        _, _, lines = report_header("Room World: the uniform random policy on the layout", "room_world_table4.py",
+        _, _, lines = report_header(f"Room World ({layout} layout): the uniform random policy", "room_world_table4.py",
                                     threads=1)
         lines += ["", f"4000 episodes of 100 steps: {np.mean(rooms):.2f} rooms counting the start room "
                       f"(std over 200 groups of 20 episodes: {np.std(groups):.2f}), {np.mean(side):.2f} side rooms; "
@@ -142,7 +147,7 @@ def main() -> None:
     overrides = {"sac.total_frames": args.frames, "eval.episodes": args.episodes, "progress": False, "threads": 1}
     if args.critic is not None:
         overrides["reward.critic"] = args.critic
-    spec = SweepSpec(name="room_world_table4", methods=["room_world"], envs=[ROOM_WORLD_ID], seeds=args.seeds,
+    spec = SweepSpec(name="room_world_table4", methods=["room_world"], envs=[args.env], seeds=args.seeds,
                      grid={"reward.lambda_f": args.lambdas}, overrides=overrides)
     outcomes = run_sweep(spec, args.out, parallel=args.parallel)
     failed = [o.run_id for o in outcomes if o.status == "failed"]
@@ -151,7 +156,8 @@ def main() -> None:
 
     rows, maps, per_lambda = [], {}, {}
     n_groups = len(args.seeds)
-    rand_rooms, rand_side, rand_occ = scripted_rooms(lambda t, rng: int(rng.integers(4)), args.episodes * n_groups, 0)
+    rand_rooms, rand_side, rand_occ = scripted_rooms(lambda t, rng: int(rng.integers(4)), args.episodes * n_groups, 0,
+                                                     args.env)
     groups = [float(np.mean(rand_rooms[i::n_groups])) for i in range(n_groups)]
     side_groups = [float(np.mean(rand_side[i::n_groups])) for i in range(n_groups)]
     rows.append(("random (uniform)", groups, side_groups, f"{n_groups} groups of {args.episodes} episodes",
@@ -171,13 +177,14 @@ def main() -> None:
         per_lambda[lam] = seeds
         rows.append((label, seeds, side, ", ".join(f"{v:.2f}" for v in seeds), PAPER.get(lam, "")))
         maps[label] = occupancy
-    expert_actions = room_world_expert_actions()
+    expert_actions = room_world_expert_actions(layout)
     exp_rooms, exp_side, _ = scripted_rooms(lambda t, rng: expert_actions[t] if t < len(expert_actions) else 0,
-                                            args.episodes, 0)
+                                            args.episodes, 0, args.env)
     rows.append(("expert (scripted, visits every room)", exp_rooms, exp_side, f"{args.episodes} episodes",
                  PAPER["expert"]))
 
-    _, _, lines = report_header("Room World, Table 4: rooms visited in 100 steps", "room_world_table4.py", threads=1)
+    _, _, lines = report_header(f"Room World ({layout} layout), Table 4: rooms visited in 100 steps",
+                                "room_world_table4.py", threads=1)
     lines += [
         "",
         f"Learners: discrete SAC (TorchRL `DiscreteSACLoss`, temperature fixed at 1), {args.frames} env steps, "
@@ -202,7 +209,7 @@ def main() -> None:
                       f"lambda_f = 0 (the paper: 4.8x at 0.01); seed ranges [{min(per_lambda[best]):.2f}, "
                       f"{max(per_lambda[best]):.2f}] against [{min(base):.2f}, {max(base):.2f}]; Welch t = "
                       f"{t.statistic:.2f}, p = {t.pvalue:.3g}."]
-    plot_occupancy(maps, results / "occupancy.png")
+    plot_occupancy(maps, results / "occupancy.png", layout)
     lines += ["", "Where the evaluation episodes went (every seed's episodes together):", "",
               "![occupancy](occupancy.png)", ""]
     atomic_write_text("\n".join(lines) + "\n", results / "README.md")

@@ -115,3 +115,73 @@ def test_density_ratio_critic_charges_crowding_relative_to_uniform():
     # two marginal terms of -gamma * crowding each: about N / 25 in the start room, about 1 for uniform
     assert crowded == pytest.approx(-2 * gamma * n / 25, rel=0.25)
     assert -4 * gamma < uniform < 0 and crowded < 5 * uniform
+
+
+def test_exact_room_world_chain_matches_the_env():
+    """``benchmarks/room_world_objective.py`` computes Table 4's metric and the SAELBO exactly for
+    tabular policies; its chain must be the env's dynamics: the scripted tour taken exactly visits all
+    ten side rooms, and the uniform policy's exact rooms per episode match a Monte-Carlo estimate."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from room_world_objective import RoomWorldChain, objective, scripted_tour
+
+    chain = RoomWorldChain()
+    rooms, probs = chain.rooms_per_episode(scripted_tour(chain, 0.0))
+    assert rooms == pytest.approx(11.0) and torch.allclose(probs, torch.ones(10, dtype=probs.dtype))
+    uniform = torch.full((chain.n, 4), 0.25, dtype=torch.float64)
+    exact, _ = chain.rooms_per_episode(uniform)
+    env, rng, visits = gym.make(ROOM_WORLD_ID), np.random.default_rng(1), []
+    for _ in range(1000):
+        env.reset()
+        truncated = False
+        while not truncated:
+            *_, truncated, info = env.step(int(rng.integers(4)))
+        visits.append(info["rooms_visited"])
+    assert exact == pytest.approx(np.mean(visits), abs=4 * np.std(visits) / np.sqrt(len(visits)))
+    # with lambda_f = 0 the objective is the discounted policy entropy: log 4 a step for the uniform policy
+    value, info = objective(chain, uniform.log(), lambda_f=0.0, gamma=0.99, kind="saelbo", kernel=None)
+    assert info["policy_entropy"] == pytest.approx(np.log(4))
+    assert value.item() == pytest.approx(np.log(4) * (1 - 0.99**100) / (1 - 0.99))
+    # the exact mutual information of consecutive cells adds to it: a random walk's next cell tells of its last
+    value_mi, _ = objective(chain, uniform.log(), lambda_f=1.0, gamma=0.99, kind="saelbo", kernel=None)
+    assert value_mi.item() > value.item() + 1.0
+
+
+def test_chain_layout_runs_the_pathway_through_ten_rooms():
+    from torchrl_ndi.envs import ROOM_WORLD_CHAIN_ID
+
+    cells, start, entrances = room_world_layout("chain")
+    sizes = Counter(cells.values())
+    assert sizes[0] == 25 and all(sizes[r] == 25 for r in range(1, 11)) and sizes[-1] == 20  # 2 cells x 10 links
+    assert cells[start] == 0 and all(y == 2 for (_, y), r in cells.items() if r == -1)  # the pathway: one row
+    for room in range(1, 11):  # a room is 5 x 5, entered from its passage on the start room's side
+        xs, ys = zip(*[c for c, r in cells.items() if r == room])
+        assert max(xs) - min(xs) == 4 and max(ys) - min(ys) == 4
+        assert cells[entrances[room]] == -1 and any(n in cells and cells[n] == room for n in _neighbours(entrances[room], cells))
+    # walking right from the start passes rooms 1..5 in order (left: 6..10), every cell is reachable
+    env = gym.make(ROOM_WORLD_CHAIN_ID)
+    env.reset(seed=0)
+    order = []
+    for a in room_world_expert_actions("chain"):
+        obs, *_ = env.step(a)
+        room = cells[tuple(int(v) for v in obs)]
+        if room > 0 and room not in order:
+            order.append(room)
+    assert order == list(range(1, 11)) and len(room_world_expert_actions("chain")) <= 100
+    assert rooms_visited([[2, 2], [6, 2], [7, 2]], layout="chain") == 2
+    with pytest.raises(ValueError, match="not a free cell"):
+        rooms_visited([[36, 2]])  # in room 5 of the chain, beyond the pathway layout
+    with pytest.raises(ValueError, match="layout must be one of"):
+        room_world_layout("ring")
+    # the paper's random row, 1.3 +- 0.3 rooms: ours 1.44 over 4000 episodes (results/room_world_table4_chain)
+    rng, visits = np.random.default_rng(0), []
+    for _ in range(400):
+        env.reset()
+        truncated = False
+        while not truncated:
+            *_, truncated, info = env.step(int(rng.integers(4)))
+        visits.append(info["rooms_visited"])
+    assert 1.2 < np.mean(visits) < 1.6
+    check_env_specs(make_env(ROOM_WORLD_CHAIN_ID, seed=0))

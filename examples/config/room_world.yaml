@@ -3,7 +3,7 @@
 #   python examples/room_world.py reward.lambda_f=0.01 seed=1
 # benchmarks/room_world_table4.py runs the whole table.
 env:
-  name: torchrl_ndi/RoomWorld-v0   # the script is written for this task only
+  name: torchrl_ndi/RoomWorld-v0   # or torchrl_ndi/RoomWorld-v1, the chain layout (docs: design, Room World)
 
 reward:
   lambda_f: 0.01             # the paper sweeps 0, 0.01, 0.1, 1
@@ -11,6 +11,10 @@ reward:
                              # crowding of the recent occupancy relative to a uniform one (so lambda_f
                              # weighs a ratio against the entropy, log 4 at most); unit: the MuJoCo critic
                              # (offset 1, marginals' units), r_f bounded by 2 gamma
+  mi_marginals: recent       # recent: the last 1000 transitions written (MIMarginals.RECENT); batch: the rest of
+                             # the sampled batch; episodes: SAC batches of batch_episodes whole episodes, each
+                             # transition's marginals the rest of its batch (mostly its own episode)
+  batch_episodes: 2          # mi_marginals=episodes: whole 100-step episodes per SAC batch (replaces sac.batch_size)
   bandwidth: 0.5             # kernel width: density_ratio in cells per sqrt(2) (0.71 cells, one move);
                              # unit in standard deviations of the marginals
 sac:                         # TorchRL's DiscreteSACLoss
