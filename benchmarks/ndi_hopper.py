@@ -117,7 +117,8 @@ def report(args: argparse.Namespace) -> None:
               f"overrides of its row (`{' '.join(PROTOCOL)}`, plus those in `curves/<run>/overrides.yaml`). "
               "Runs ran two at a time, 1 thread each (at times beside the test suite or a third run); returns do not "
               "depend on the load. From 2026-12-18 a run that reached 0.9 was stopped 30k env steps later, to free "
-              "its core for the next seed. A return near 1000 with a small spread is the hopper standing still "
+              "its core for the next seed (on 2026-12-19 two were stopped 10k later, at the end of the session: "
+              "expert-replay+off-support-relative ebm seed 2 and made seed 1). A return near 1000 with a small spread is the hopper standing still "
               "(its healthy bonus alone).", "",
               "Peak Q: the run's largest value estimate Q(s, pi(s)), read as minus SAC's actor loss "
               "(alpha log pi - Q). Every NDI reward is <= 0 (plus at most 0.005 of MI term) and the entropy "
