@@ -159,17 +159,27 @@ def report(args: argparse.Namespace) -> None:
         import matplotlib.pyplot as plt
     except ImportError:
         return
-    fig, ax = plt.subplots(figsize=(8, 4.5))
-    for (variant, model), seeds in sorted(curves.items()):
+    rows = sorted(curves.items())  # one panel per row (variant, model), a line per seed
+    cols = 3
+    n_rows = (len(rows) + cols - 1) // cols
+    fig, axes = plt.subplots(n_rows, cols, figsize=(4 * cols, 2.6 * n_rows), sharex=True, sharey=True, squeeze=False)
+    for ax, ((variant, model), seeds) in zip(axes.flat, rows):
         for s, c in sorted(seeds.items()):
             ks = sorted(c)
-            ax.plot(ks, [c[k] for k in ks], label=f"{variant} {model} seed {s}")
-    ax.axhline(ref.expert_mean, color="k", ls="--", lw=0.8, label="expert")
-    ax.axhline(ref.random_mean + 0.9 * (ref.expert_mean - ref.random_mean), color="g", ls=":", lw=0.8, label="0.9")
-    ax.axhline(1000, color="grey", ls=":", lw=0.8, label="standing still")
-    ax.set_xlabel("env steps")
-    ax.set_ylabel(f"{args.env} return (deterministic, 5 episodes)")
-    ax.legend(fontsize=7)
+            ax.plot(ks, [c[k] for k in ks], lw=1, label=f"seed {s}")
+        ax.axhline(ref.expert_mean, color="k", ls="--", lw=0.8)
+        ax.axhline(ref.random_mean + 0.9 * (ref.expert_mean - ref.random_mean), color="g", ls=":", lw=0.8)
+        ax.axhline(1000, color="grey", ls=":", lw=0.8)
+        ax.set_title(f"{variant}, {model}", fontsize=8)
+        ax.legend(fontsize=6, loc="lower right")
+    for ax in axes.flat[len(rows):]:
+        ax.axis("off")
+    for ax in axes[-1]:
+        ax.set_xlabel("env steps")
+    for ax in axes[:, 0]:
+        ax.set_ylabel(f"{args.env} return", fontsize=8)
+    fig.suptitle("Deterministic evaluation return (5 episodes); dashed: expert, green: 0.9, grey: standing still",
+                 fontsize=9)
     fig.tight_layout()
     fig.savefig(results / f"{args.env}.png", dpi=100)
 
