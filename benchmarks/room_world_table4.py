@@ -113,6 +113,13 @@ def _summary(values: list[float]) -> str:
     return f"{np.mean(values):.2f} ± {np.std(values):.2f}"
 
 
+def occupancy_entropy(occupancy: dict[str, int]) -> float:
+    """Entropy (nats) of the empirical state occupancy: the cell-visit counts normalised (Table 4's object)."""
+    counts = np.array([c for c in occupancy.values() if c > 0], dtype=float)
+    p = counts / counts.sum()
+    return float(-(p * np.log(p)).sum())
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", default="runs/sweeps/room_world")
@@ -160,28 +167,31 @@ def main() -> None:
                                                      args.env)
     groups = [float(np.mean(rand_rooms[i::n_groups])) for i in range(n_groups)]
     side_groups = [float(np.mean(rand_side[i::n_groups])) for i in range(n_groups)]
-    rows.append(("random (uniform)", groups, side_groups, f"{n_groups} groups of {args.episodes} episodes",
-                 PAPER["random"]))
+    rand_entropy = [occupancy_entropy(scripted_rooms(lambda t, rng: int(rng.integers(4)), args.episodes, g + 1,
+                                                     args.env)[2]) for g in range(n_groups)]
+    rows.append(("random (uniform)", groups, side_groups, rand_entropy,
+                 f"{n_groups} groups of {args.episodes} episodes", PAPER["random"]))
     maps["random (uniform)"] = rand_occ
     for lam in args.lambdas:
-        seeds, side, occupancy = [], [], {}
+        seeds, side, entropy, occupancy = [], [], [], {}
         for run in spec.runs():
             if run.settings["reward.lambda_f"] != lam:
                 continue
             result = json.loads((Path(args.out) / run.run_id / "results.json").read_text())
             seeds.append(result["rooms_visited_mean"])
             side.append(result["side_rooms_visited_mean"])
+            entropy.append(occupancy_entropy(result["occupancy"]))
             for cell, count in result["occupancy"].items():
                 occupancy[cell] = occupancy.get(cell, 0) + count
         label = f"lambda_f = {lam:g}" + (" (policy entropy only)" if lam == 0 else " (SAELBO)")
         per_lambda[lam] = seeds
-        rows.append((label, seeds, side, ", ".join(f"{v:.2f}" for v in seeds), PAPER.get(lam, "")))
+        rows.append((label, seeds, side, entropy, ", ".join(f"{v:.2f}" for v in seeds), PAPER.get(lam, "")))
         maps[label] = occupancy
     expert_actions = room_world_expert_actions(layout)
-    exp_rooms, exp_side, _ = scripted_rooms(lambda t, rng: expert_actions[t] if t < len(expert_actions) else 0,
-                                            args.episodes, 0, args.env)
-    rows.append(("expert (scripted, visits every room)", exp_rooms, exp_side, f"{args.episodes} episodes",
-                 PAPER["expert"]))
+    exp_rooms, exp_side, exp_occ = scripted_rooms(lambda t, rng: expert_actions[t] if t < len(expert_actions) else 0,
+                                                  args.episodes, 0, args.env)
+    rows.append(("expert (scripted, visits every room)", exp_rooms, exp_side, [occupancy_entropy(exp_occ)],
+                 f"{args.episodes} episodes", PAPER["expert"]))
 
     _, _, lines = report_header(f"Room World ({layout} layout), Table 4: rooms visited in 100 steps",
                                 "room_world_table4.py", threads=1)
@@ -192,15 +202,18 @@ def main() -> None:
         f"each seed's score is the mean over {args.episodes} episodes of the stochastic policy. Learner rows: mean "
         "± std over seeds; the random row: mean ± std over groups of as many episodes; the expert: over its "
         "episodes. Rooms count the start room, as the paper's random row (1.3) implies; the side-room column "
-        "counts the ten others only (the paper's expert row, 10, counts those).",
+        "counts the ten others only (the paper's expert row, 10, counts those). Occupancy entropy: of the cell visits "
+        f"of one seed's {args.episodes} episodes (for the random row, of as many fresh groups of random episodes), the quantity the SAELBO bounds; "
+        "the rooms count rewards a policy that walks the chain's pathway through rooms in a line as much as one "
+        "that spreads over them, the entropy does not.",
         "",
         "![layout](layout.png)",
         "",
-        "| agent | rooms visited | side rooms | per seed / episodes | paper |",
-        "|---|---|---|---|---|",
+        "| agent | rooms visited | side rooms | occupancy entropy (nats) | per seed / episodes | paper |",
+        "|---|---|---|---|---|---|",
     ]
-    for label, rooms, side, detail, paper in rows:
-        lines.append(f"| {label} | {_summary(rooms)} | {_summary(side)} | {detail} | {paper} |")
+    for label, rooms, side, entropy, detail, paper in rows:
+        lines.append(f"| {label} | {_summary(rooms)} | {_summary(side)} | {_summary(entropy)} | {detail} | {paper} |")
     base = per_lambda.get(0.0)
     if base and len(args.lambdas) > 1:
         best = max((lam for lam in args.lambdas if lam > 0), key=lambda lam: np.mean(per_lambda[lam]))
@@ -209,6 +222,11 @@ def main() -> None:
                       f"lambda_f = 0 (the paper: 4.8x at 0.01); seed ranges [{min(per_lambda[best]):.2f}, "
                       f"{max(per_lambda[best]):.2f}] against [{min(base):.2f}, {max(base):.2f}]; Welch t = "
                       f"{t.statistic:.2f}, p = {t.pvalue:.3g}."]
+        for lam in (lam for lam in args.lambdas if lam > best):
+            t = stats.ttest_ind(per_lambda[lam], per_lambda[best], equal_var=False)
+            lines += ["", f"lambda_f = {lam:g}, past the best: {np.mean(per_lambda[lam]):.2f} rooms (median "
+                          f"{np.median(per_lambda[lam]):.2f}) against {np.mean(per_lambda[best]):.2f}; Welch t = "
+                          f"{t.statistic:.2f}, p = {t.pvalue:.3g}."]
     plot_occupancy(maps, results / "occupancy.png", layout)
     lines += ["", "Where the evaluation episodes went (every seed's episodes together):", "",
               "![occupancy](occupancy.png)", ""]
