@@ -47,6 +47,10 @@ VARIANTS: dict[str, list[str]] = {
     "off-support-relative": ["reward.absorbing_reward=off_support", "reward.absorbing_relative=true"],
     "expert-replay+off-support-relative": ["expert_replay.fraction=0.5", "reward.absorbing_reward=off_support",
                                            "reward.absorbing_relative=true"],
+    # Table 7's too-large MI weight on the row above: lambda_f = 0.1 instead of the paper's 0.005
+    "expert-replay+off-support-relative+lambda-f-0.1": ["expert_replay.fraction=0.5",
+                                                        "reward.absorbing_reward=off_support",
+                                                        "reward.absorbing_relative=true", "reward.lambda_f=0.1"],
 }
 #: Hopper's protocol: 1000-step episodes, evaluation and checkpoint every 10k steps, 1 thread.
 PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.interval=10000", "threads=1",
