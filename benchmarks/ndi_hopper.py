@@ -47,11 +47,10 @@ VARIANTS: dict[str, list[str]] = {
     "off-support-relative": ["reward.absorbing_reward=off_support", "reward.absorbing_relative=true"],
     "expert-replay+off-support-relative": ["expert_replay.fraction=0.5", "reward.absorbing_reward=off_support",
                                            "reward.absorbing_relative=true"],
-    # Table 7's too-large MI weight on the row above: lambda_f = 0.1 instead of the paper's 0.005
-    "expert-replay+off-support-relative+lambda-f-0.1": ["expert_replay.fraction=0.5",
-                                                        "reward.absorbing_reward=off_support",
-                                                        "reward.absorbing_relative=true", "reward.lambda_f=0.1"],
 }
+# Table 7's too-large MI weight on the row above: lambda_f = 0.1 instead of the paper's 0.005
+VARIANTS["expert-replay+off-support-relative+lambda-f-0.1"] = [*VARIANTS["expert-replay+off-support-relative"],
+                                                               "reward.lambda_f=0.1"]
 #: Hopper's protocol: 1000-step episodes, evaluation and checkpoint every 10k steps, 1 thread.
 PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.interval=10000", "threads=1",
             "progress=false"]
@@ -131,7 +130,8 @@ def report(args: argparse.Namespace) -> None:
               "(each run's temperature: curves/<run>/train/alpha.csv). Rows in relative absorbing form "
               "(off-support-relative) measure every reward from the absorbing reward r_abs, which shifts "
               "every value, and the bound, by -r_abs / (1 - gamma): about 190 for MADE on Hopper-v5 "
-              "(r_abs about -1.9, run folder's reward_diagnostic.md).", "",
+              "(r_abs about -1.9, run folder's reward_diagnostic.md). The lambda-f-0.1 row weighs the MI "
+              "term 20 times more (lambda_f 0.1 instead of 0.005), which scales the bound's MI part alike.", "",
               "| row | seeds | last step | last return per seed | best return per seed | steps to 0.9 per seed "
               "| peak Q per seed |",
               "|---|---|---|---|---|---|---|"]

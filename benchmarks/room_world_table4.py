@@ -35,10 +35,10 @@ PAPER = {"random": "1.3 ± 0.3", 1.0: "1.5 ± 0.6", 0.1: "3.2 ± 0.9", 0.01: "6.
 
 
 def scripted_rooms(policy, episodes: int, seed: int, env_id: str = ROOM_WORLD_ID
-                   ) -> tuple[list[int], list[int], dict[str, int]]:
-    """Rooms (start room counted), side rooms and the occupancy of ``episodes`` scripted episodes."""
+                   ) -> tuple[list[int], list[int], list[dict[str, int]]]:
+    """Rooms (start room counted), side rooms and the cell visits of each of ``episodes`` scripted episodes."""
     env, rng = gym.make(env_id), np.random.default_rng(seed)
-    rooms, side, occupancy = [], [], {}
+    rooms, side, occupancies = [], [], []
     for _ in range(episodes):
         obs, info = env.reset(seed=int(rng.integers(2**31)))
         cells = [obs]
@@ -49,9 +49,20 @@ def scripted_rooms(policy, episodes: int, seed: int, env_id: str = ROOM_WORLD_ID
             t += 1
         rooms.append(info["rooms_visited"])
         side.append(info["side_rooms_visited"])
+        occupancy = {}
         for x, y in np.rint(np.array(cells)).astype(int):
             occupancy[f"{x},{y}"] = occupancy.get(f"{x},{y}", 0) + 1
-    return rooms, side, occupancy
+        occupancies.append(occupancy)
+    return rooms, side, occupancies
+
+
+def merge_occupancy(occupancies: list[dict[str, int]]) -> dict[str, int]:
+    """The cell visits of several episodes (or seeds) together."""
+    total: dict[str, int] = {}
+    for occupancy in occupancies:
+        for cell, count in occupancy.items():
+            total[cell] = total.get(cell, 0) + count
+    return total
 
 
 def _grid(layout: str, occupancy: dict[str, int] | None = None) -> tuple[np.ndarray, tuple[int, int, int, int]]:
@@ -114,7 +125,7 @@ def _summary(values: list[float]) -> str:
 
 
 def occupancy_entropy(occupancy: dict[str, int]) -> float:
-    """Entropy (nats) of the empirical state occupancy: the cell-visit counts normalised (Table 4's object)."""
+    """Entropy (nats) of the empirical state occupancy (the cell-visit counts normalised), which the SAELBO bounds."""
     counts = np.array([c for c in occupancy.values() if c > 0], dtype=float)
     p = counts / counts.sum()
     return float(-(p * np.log(p)).sum())
@@ -167,13 +178,12 @@ def main() -> None:
                                                      args.env)
     groups = [float(np.mean(rand_rooms[i::n_groups])) for i in range(n_groups)]
     side_groups = [float(np.mean(rand_side[i::n_groups])) for i in range(n_groups)]
-    rand_entropy = [occupancy_entropy(scripted_rooms(lambda t, rng: int(rng.integers(4)), args.episodes, g + 1,
-                                                     args.env)[2]) for g in range(n_groups)]
+    rand_entropy = [occupancy_entropy(merge_occupancy(rand_occ[i::n_groups])) for i in range(n_groups)]
     rows.append(("random (uniform)", groups, side_groups, rand_entropy,
                  f"{n_groups} groups of {args.episodes} episodes", PAPER["random"]))
-    maps["random (uniform)"] = rand_occ
+    maps["random (uniform)"] = merge_occupancy(rand_occ)
     for lam in args.lambdas:
-        seeds, side, entropy, occupancy = [], [], [], {}
+        seeds, side, entropy, occupancies = [], [], [], []
         for run in spec.runs():
             if run.settings["reward.lambda_f"] != lam:
                 continue
@@ -181,16 +191,16 @@ def main() -> None:
             seeds.append(result["rooms_visited_mean"])
             side.append(result["side_rooms_visited_mean"])
             entropy.append(occupancy_entropy(result["occupancy"]))
-            for cell, count in result["occupancy"].items():
-                occupancy[cell] = occupancy.get(cell, 0) + count
+            occupancies.append(result["occupancy"])
         label = f"lambda_f = {lam:g}" + (" (policy entropy only)" if lam == 0 else " (SAELBO)")
         per_lambda[lam] = seeds
         rows.append((label, seeds, side, entropy, ", ".join(f"{v:.2f}" for v in seeds), PAPER.get(lam, "")))
-        maps[label] = occupancy
+        maps[label] = merge_occupancy(occupancies)
     expert_actions = room_world_expert_actions(layout)
     exp_rooms, exp_side, exp_occ = scripted_rooms(lambda t, rng: expert_actions[t] if t < len(expert_actions) else 0,
                                                   args.episodes, 0, args.env)
-    rows.append(("expert (scripted, visits every room)", exp_rooms, exp_side, [occupancy_entropy(exp_occ)],
+    rows.append(("expert (scripted, visits every room)", exp_rooms, exp_side,
+                 [occupancy_entropy(merge_occupancy(exp_occ))],
                  f"{args.episodes} episodes", PAPER["expert"]))
 
     _, _, lines = report_header(f"Room World ({layout} layout), Table 4: rooms visited in 100 steps",
@@ -203,7 +213,7 @@ def main() -> None:
         "± std over seeds; the random row: mean ± std over groups of as many episodes; the expert: over its "
         "episodes. Rooms count the start room, as the paper's random row (1.3) implies; the side-room column "
         "counts the ten others only (the paper's expert row, 10, counts those). Occupancy entropy: of the cell visits "
-        f"of one seed's {args.episodes} episodes (for the random row, of as many fresh groups of random episodes), the quantity the SAELBO bounds; "
+        f"of one seed's {args.episodes} episodes (for the random row, of each group), the quantity the SAELBO bounds; "
         "the rooms count rewards a policy that walks the chain's pathway through rooms in a line as much as one "
         "that spreads over them, the entropy does not.",
         "",
