@@ -105,7 +105,8 @@ def main(cfg: DictConfig) -> float:
     if cfg.reward.diagnose and not (run_dir / "reward_diagnostic.md").exists():  # once per run folder
         diagnostic = diagnose_reward(reward_transform[0].reward, demos, train_env, floor=reward_shape.floor,
                                      absorbing=reward_shape.absorbing if cfg.reward.absorbing_states else None,
-                                     random_transitions=random_pairs, seed=cfg.seed)
+                                     random_transitions=random_pairs, seed=cfg.seed,
+                                     mi_reward=reward_transform[1].reward if cfg.reward.lambda_f > 0 else None)
         diagnostic.write(run_dir / "reward_diagnostic.md")
         log.info("reward diagnostic (%s), also in %s:\n%s", "passed" if diagnostic.passed else "FAILED",
                  run_dir / "reward_diagnostic.md", diagnostic.to_markdown())

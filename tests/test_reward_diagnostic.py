@@ -70,3 +70,33 @@ def test_a_fall_worth_more_than_most_random_steps_is_flagged(demos):
     assert f"absorbing reward (per step after a fall): {high}" in bad.to_markdown()
     # the given transitions are the random group (nothing rolled out again)
     assert good.groups[-1].count == rand.shape[0]
+
+
+def test_mi_term_is_tabled_and_a_dominant_one_is_flagged(demos):
+    # the MI term beside the density reward: its spread within each group against the expert-to-random
+    # gap; lambda_f scales it linearly, so a small weight passes and a large one is flagged
+    import torch
+
+    from torchrl_ndi.data import random_policy_transitions
+    from torchrl_ndi.transforms import GaussianKernelCritic, MIReward
+    from torchrl_ndi.transforms.mi_reward import mi_reward_terms
+
+    env = make_env(POINT_REACH_ID)
+    rand = random_policy_transitions(env, episodes=4, max_steps=50, seed=0)
+    critic = GaussianKernelCritic(demos["observation"].shape[-1])
+    small, large = MIReward(critic, lambda_f=0.005), MIReward(critic, lambda_f=50.0)
+    reward = _distance_reward(demos)
+    d_small = diagnose_reward(reward, demos, env, random_transitions=rand, mi_reward=small.reward)
+    d_large = diagnose_reward(reward, demos, env, random_transitions=rand, mi_reward=large.reward)
+    name = lambda d: next(k for k in d.checks if k.startswith("the MI term varies less"))  # noqa: E731
+    assert d_small.checks[name(d_small)] and not d_large.checks[name(d_large)]
+    assert [g.name for g in d_small.mi_groups] == ["expert", "random policy"]
+    # the tabled medians are lambda_f times r_f with each group's own transitions as the marginals
+    s, n = rand["observation"], rand["next", "observation"]
+    pool = torch.cat([s, n])
+    r_f = mi_reward_terms(critic, s, n, gamma=0.99, standardization=(pool.mean(0), pool.std(0)))
+    assert d_large.mi_groups[1].median == pytest.approx(50.0 * float(r_f.quantile(0.5)), rel=1e-4)
+    assert d_large.mi_groups[1].median == pytest.approx(10_000 * d_small.mi_groups[1].median, rel=1e-4)
+    assert "| random policy | 200 |" in d_small.to_markdown().split("MI term")[-1]
+    with pytest.raises(ValueError, match="both"):
+        small.reward(s, n, marginal_states=s)

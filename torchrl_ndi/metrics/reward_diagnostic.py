@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -48,6 +49,8 @@ class RewardDiagnostic:
     """The absorbing state's reward (a fall's, per step), when given."""
     random_above_absorbing: float | None = None
     """Share of the random policy's rewards above :attr:`absorbing`, when it is given."""
+    mi_groups: list[RewardGroupStatistics] = field(default_factory=list)
+    """The MI term's statistics on the expert's and the random policy's transitions, when given."""
 
     @property
     def passed(self) -> bool:
@@ -66,6 +69,10 @@ class RewardDiagnostic:
         lines.append("")
         lines += [f"- P(reward[{a}] > reward[{b}]) = {v:.3f}" for (a, b), v in self.auc.items()]
         lines += [""] + [f"- [{'x' if ok else ' '}] {name}" for name, ok in self.checks.items()]
+        if self.mi_groups:
+            lines += ["", "MI term (lambda_f * r_f; each group's transitions are their own marginals):", "",
+                      "| transitions | n | median | 5 % | 95 % |", "|---|---|---|---|---|"]
+            lines += [f"| {g.name} | {g.count} | {g.median:.4g} | {g.q05:.4g} | {g.q95:.4g} |" for g in self.mi_groups]
         return "\n".join(lines) + "\n"
 
     def write(self, path: str | os.PathLike) -> Path:
@@ -90,6 +97,7 @@ def diagnose_reward(
     random_episodes: int = 10,
     max_steps: int = 1000,
     perturbation_scales: tuple[float, ...] = (0.1, 0.5),
+    mi_reward: Callable[[torch.Tensor, torch.Tensor], torch.Tensor] | None = None,
     observation_key: NestedKey = "observation",
     action_key: NestedKey = "action",
     seed: int = 0,
@@ -119,6 +127,13 @@ def diagnose_reward(
         max_steps: step limit of each random episode. Default ``1000``.
         perturbation_scales: Gaussian noise on the expert's ``(s, a)``, in units of the
             expert's per-dimension std (actions clipped to their bounds). Default ``(0.1, 0.5)``.
+        mi_reward: a callable ``(states, next_states) -> term`` (``[N]`` or ``[N, 1]``) that
+            scores transitions with themselves as the marginals, e.g. :meth:`MIReward.reward
+            <torchrl_ndi.transforms.MIReward.reward>`; then the MI term is tabled on the
+            expert's and the random policy's transitions (both need ``("next", observation_key)``),
+            and checked to vary less, within each group (its 5 %-95 % range), than the reward
+            falls from the expert's median to the random policy's: a larger one outweighs the
+            imitation signal, which ``lambda_f = 0.005`` (the paper's) should not.
         observation_key, action_key: where ``s`` and ``a`` live.
         seed: seeds the noise and the random policy.
 
@@ -161,11 +176,7 @@ def diagnose_reward(
         env, episodes=random_episodes, max_steps=max_steps, seed=seed)
     groups["random policy"] = score(rand.get(observation_key).to(obs.device), rand.get(action_key).to(act.device))
 
-    stats = []
-    for name, r in groups.items():
-        q05, med, q95 = torch.quantile(r, torch.tensor([0.05, 0.5, 0.95])).tolist()
-        at_floor = 0.0 if floor is None else (r <= floor + 1e-3).float().mean().item()
-        stats.append(RewardGroupStatistics(name, r.numel(), med, q05, q95, at_floor, r.unique().numel() / r.numel()))
+    stats = [_statistics(name, r, floor) for name, r in groups.items()]
     names = list(groups)
     auc = {(a, b): _auc(groups[a], groups[b]) for a, b in zip(names[:-1], names[1:])}
     checks = {f"{a} ranks above {b} (P > 0.5)": v > 0.5 for (a, b), v in auc.items()}
@@ -177,4 +188,25 @@ def diagnose_reward(
     above = None if absorbing is None else (groups["random policy"] > absorbing).float().mean().item()
     if above is not None:
         checks[f"a fall is worth less than 90 % of the random policy's steps ({100 * above:.0f} %)"] = above >= 0.9
-    return RewardDiagnostic(stats, auc, checks, floor, absorbing, above)
+    mi_stats = []
+    if mi_reward is not None:
+        next_key = ("next", observation_key) if isinstance(observation_key, str) else ("next", *observation_key)
+        for name, td in (("expert", demonstrations), ("random policy", rand)):
+            states, next_states = td.get(observation_key, None), td.get(next_key, None)
+            if states is None or next_states is None:
+                raise KeyError(f"mi_reward needs {observation_key!r} and {next_key!r} in the {name}'s transitions.")
+            term = torch.as_tensor(mi_reward(states.to(obs.device), next_states.to(obs.device))).reshape(-1)
+            if not bool(torch.isfinite(term).all()):
+                raise ValueError("The MI term is not finite on some transitions; check the critic.")
+            mi_stats.append(_statistics(name, term.float().cpu(), None))
+        gap = stats[0].median - stats[-1].median
+        width = max(g.q95 - g.q05 for g in mi_stats)
+        checks[f"the MI term varies less than the expert-to-random reward gap ({width:.3g} against {gap:.3g})"] = (
+            width < gap)
+    return RewardDiagnostic(stats, auc, checks, floor, absorbing, above, mi_stats)
+
+
+def _statistics(name: str, r: torch.Tensor, floor: float | None) -> RewardGroupStatistics:
+    q05, med, q95 = torch.quantile(r, torch.tensor([0.05, 0.5, 0.95])).tolist()
+    at_floor = 0.0 if floor is None else (r <= floor + 1e-3).float().mean().item()
+    return RewardGroupStatistics(name, r.numel(), med, q05, q95, at_floor, r.unique().numel() / r.numel())

@@ -223,6 +223,38 @@ class MIReward(RewardTermTransform):
                                   standardization=self._standardization(flat_s, flat_n, marginals), **marginals)
         return (self.lambda_f * r_f).reshape(*batch_shape, 1)
 
+    def reward(
+        self,
+        states: torch.Tensor,
+        next_states: torch.Tensor,
+        *,
+        marginal_states: torch.Tensor | None = None,
+        marginal_next_states: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """``lambda_f * r_f`` of given transitions, shape ``[..., 1]``, outside a pipeline.
+
+        Without ``marginal_*`` the transitions stand for their own marginals (leave-one-out
+        means over the others, so give at least 2): the MI term a policy whose occupancy they
+        are would be paid, e.g. for :func:`~torchrl_ndi.metrics.diagnose_reward`'s groups.
+        Neither reads nor writes the transform's memory.
+
+        Args:
+            states: ``s_t``, shape ``[..., D]``.
+            next_states: ``s_{t+1}``, same shape.
+
+        Keyword Args:
+            marginal_states, marginal_next_states: samples of the marginals, ``[M, D]`` each
+                (both or neither).
+        """
+        if (marginal_states is None) != (marginal_next_states is None):
+            raise ValueError("Give both marginal_states and marginal_next_states, or neither.")
+        if states.shape != next_states.shape:
+            raise ValueError(f"states and next_states must have one shape, got {tuple(states.shape)} "
+                             f"and {tuple(next_states.shape)}.")
+        marginals = {} if marginal_states is None else {"marginal_states": marginal_states,
+                                                        "marginal_next_states": marginal_next_states}
+        return self._term(states, next_states, **marginals)
+
     def _memory_marginals(self, sampled: bool = False) -> dict:
         n = self._memory_states.shape[0]
         if n == 0:
