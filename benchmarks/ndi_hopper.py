@@ -51,6 +51,12 @@ VARIANTS: dict[str, list[str]] = {
 # Table 7's too-large MI weight on the row above: lambda_f = 0.1 instead of the paper's 0.005
 VARIANTS["expert-replay+off-support-relative+lambda-f-0.1"] = [*VARIANTS["expert-replay+off-support-relative"],
                                                                "reward.lambda_f=0.1"]
+# the same two weights with the MI critic at the NWJ optimum of the policy's recent transitions
+# (AdaptiveKernelCritic; benchmarks/results/mi_scale.md: its r_f spans about 7x the fixed kernel's)
+VARIANTS["expert-replay+off-support-relative+adaptive-critic"] = [*VARIANTS["expert-replay+off-support-relative"],
+                                                                  "reward.critic=adaptive"]
+VARIANTS["expert-replay+off-support-relative+adaptive-critic+lambda-f-0.1"] = [
+    *VARIANTS["expert-replay+off-support-relative+adaptive-critic"], "reward.lambda_f=0.1"]
 #: Hopper's protocol: 1000-step episodes, evaluation and checkpoint every 10k steps, 1 thread.
 PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.interval=10000", "threads=1",
             "progress=false"]
@@ -58,7 +64,8 @@ PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.int
 #: level with 25 demonstrations; the rows are NDI+MADE then NDI+EBM).
 PAPER_TABLE9 = {"made": "0.8M +- 0.2M", "ebm": "0.5M +- 0.1M"}
 PAPER_TABLE9_NOTE = "env steps to expert level with 25 demonstrations (appendix, Table 9)"
-CURVES = ("eval/return.csv", "eval/imitation_return.csv", "train/loss_actor.csv", "train/alpha.csv", "train/fps.csv")
+CURVES = ("eval/return.csv", "eval/imitation_return.csv", "train/loss_actor.csv", "train/alpha.csv", "train/fps.csv",
+          "train/mi_estimate.csv")
 
 
 def command(variant: str, seed: int, out: Path, env: str, model: str, frames: int) -> list[str]:

@@ -45,7 +45,7 @@ from torchrl_ndi.training import (
     UpdateSchedule,
 )
 from torchrl_ndi.metrics import diagnose_reward
-from torchrl_ndi.transforms import DensityRewardShape, GaussianKernelCritic, LearnedCritic, ndi_reward
+from torchrl_ndi.transforms import AdaptiveKernelCritic, DensityRewardShape, GaussianKernelCritic, LearnedCritic, ndi_reward
 
 log = logging.getLogger("ndi_sac")
 
@@ -79,10 +79,12 @@ def main(cfg: DictConfig) -> float:
     # ---- The NDI reward: log q + lambda_f * r_f, with absorbing states ---------------------
     if cfg.reward.critic == "fixed":
         critic = GaussianKernelCritic(obs_dim, bandwidth=cfg.reward.bandwidth)
+    elif cfg.reward.critic == "adaptive":  # the kernel at the NWJ optimum of the policy's recent transitions
+        critic = AdaptiveKernelCritic(obs_dim)
     elif cfg.reward.critic == "learned":
         critic = LearnedCritic(obs_dim)
     else:
-        raise ValueError(f"reward.critic must be 'fixed' or 'learned', got {cfg.reward.critic!r}.")
+        raise ValueError(f"reward.critic must be 'fixed', 'adaptive' or 'learned', got {cfg.reward.critic!r}.")
     critic = critic.to(device)
     critic.fit_standardization(demos["observation"])
     # the map log q -> reward, from robust statistics of the expert's own log q ("log": the paper's);
@@ -171,6 +173,8 @@ def main(cfg: DictConfig) -> float:
                 mi_td["loss_critic"].backward()
                 optimizers["mi_critic_opt"].step()
                 metrics["train/mi_estimate"] = mi_td["mi_estimate"]
+        if cfg.reward.critic == "adaptive" and critic.bound is not None:  # NWJ bound of the recent transitions
+            metrics["train/mi_estimate"] = critic.bound
         if "train/loss_actor" in metrics:  # the last update's batch, not one mean per update
             metrics["train/ndi_reward"] = batch["next", "reward"].mean()
 

@@ -90,10 +90,15 @@ def test_reward_options_reach_the_run_and_the_diagnostic_is_written(tmp_path):
     # the paper's literal reward one switch away, the perturbed absorbing reward, expert replay, the reward check
     _run(tmp_path, "seed=6", "logger.exp_name=options", "density.epochs=5", "sac.total_frames=300",
          "sac.init_random_frames=200", "eval.interval=300", "reward.shape=log", "reward.absorbing_reward=perturbed",
-         "expert_replay.fraction=0.5")
+         "expert_replay.fraction=0.5", "reward.critic=adaptive")
     run_dir = _run_dir(tmp_path, 6, "options")
     report = (run_dir / "reward_diagnostic.md").read_text()
     assert "| expert |" in report and "| random policy |" in report
+    assert "MI term (lambda_f * r_f" in report.split("- [")[-1]  # the MI table follows the checks
+    # the adaptive critic's NWJ bound of the policy's recent transitions is logged, and positive
+    bounds = [float(line.split(",")[1]) for line in
+              (run_dir / "logs" / "scalars" / "train" / "mi_estimate.csv").read_text().split()[1:]]
+    assert bounds and min(bounds) > 0
     assert "a fall is worth less than 90 % of the random policy's steps" in report
     assert (run_dir / "final_policy.pt").exists()
     with pytest.raises(AssertionError, match="absorbing_reward='zero': must be one of off_support"):

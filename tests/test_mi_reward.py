@@ -219,3 +219,50 @@ def test_a_jump_where_the_recent_states_do_not_vary_keeps_the_mi_term_bounded():
     assert bounded.min() >= bound - 1e-6 and bounded[0] < bounded[1:].min()  # bounded, still the worst
     with pytest.raises(ValueError, match="max_distance"):
         GaussianKernelCritic(4, max_distance=0.0)
+
+
+@pytest.mark.parametrize("dim,rho", [(2, 0.95), (4, 0.9)])
+def test_adaptive_kernel_critic_nears_the_true_mutual_information(dim, rho):
+    # s ~ N(0, I), s' = rho s + sqrt(1 - rho^2) eps: I(s; s') = -dim/2 log(1 - rho^2) exactly. The
+    # adapted kernel's NWJ bound must stay below it (a lower bound), come within 25 % of it, and beat
+    # the default fixed kernel (bandwidth 1, offset 1) by far; its value is the bound computed directly
+    import math
+
+    from torchrl_ndi.transforms import AdaptiveKernelCritic
+
+    g = torch.Generator().manual_seed(0)
+    s = torch.randn(1000, dim, generator=g)
+    n = rho * s + math.sqrt(1 - rho**2) * torch.randn(1000, dim, generator=g)
+    true = -dim / 2 * math.log(1 - rho**2)
+
+    def nwj(critic):
+        f = critic.pairwise_standardized(s, n)
+        off = ~torch.eye(1000, dtype=torch.bool)
+        return float(f.diagonal().mean() - f[off].exp().mean() / math.e)
+
+    critic = AdaptiveKernelCritic(dim)
+    bound = critic.adapt(s, n)
+    assert bound == pytest.approx(nwj(critic), abs=1e-4)
+    assert 0.75 * true < bound < true
+    assert nwj(GaussianKernelCritic(dim)) < 0.3 * true
+    # independent states: no information, and the bound says so
+    assert critic.adapt(s, torch.randn(1000, dim, generator=g)) < 0.05
+
+
+def test_mi_reward_adapts_its_critic_to_the_written_transitions_only():
+    from torchrl_ndi.transforms import AdaptiveKernelCritic
+
+    g = torch.Generator().manual_seed(1)
+    s = torch.randn(400, 3, generator=g)
+    batch = TensorDict(observation=s, next=TensorDict(observation=s + 0.05 * torch.randn(400, 3, generator=g),
+                                                        reward=torch.zeros(400, 1), batch_size=[400]), batch_size=[400])
+    t = MIReward(AdaptiveKernelCritic(3), lambda_f=1.0)
+    assert (t.critic.bandwidth, t.critic.offset, t.critic.bound) == (1.0, 1.0, None)
+    t.on_write(batch)  # predictable transitions: a narrow kernel and a large offset
+    fitted = (t.critic.bandwidth, t.critic.offset)
+    assert fitted[0] < 0.5 and fitted[1] > 3.0 and t.critic.bound > 2.0
+    # scoring other transitions outside the pipeline leaves the fitted critic as it was
+    t.reward(torch.randn(50, 3, generator=g), torch.randn(50, 3, generator=g))
+    assert (t.critic.bandwidth, t.critic.offset) == fitted
+    with pytest.raises(ValueError, match="M >= 2"):
+        t.critic.adapt(s[:1], s[:1])

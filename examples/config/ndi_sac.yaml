@@ -25,7 +25,8 @@ density:
 
 reward:
   lambda_f: 0.005       # MI reward weight (paper, MuJoCo)
-  critic: fixed         # fixed (Gaussian kernel) | learned (NWJ)
+  critic: fixed         # fixed (Gaussian kernel, bandwidth below) | adaptive (kernel at the NWJ optimum of the
+                        # policy's recent transitions, no parameter) | learned (NWJ-trained network)
   bandwidth: 1.0        # fixed critic: kernel width in state std-devs
   critic_lr: 3.0e-4     # learned critic
   shape: robust         # robust: -log(1 + softplus(-z)), z = (log q - expert median) / expert spread, sloped

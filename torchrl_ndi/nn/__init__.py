@@ -3,7 +3,7 @@
 The package sits below the losses and transforms that use its networks (``objectives``,
 ``transforms``, ``agents``); it imports none of them.
 """
-from torchrl_ndi.nn.critics import GaussianKernelCritic, LearnedCritic, MICritic
+from torchrl_ndi.nn.critics import AdaptiveKernelCritic, GaussianKernelCritic, LearnedCritic, MICritic
 from torchrl_ndi.nn.discrete_sac_networks import make_discrete_sac_actor, make_discrete_sac_qvalue
 from torchrl_ndi.nn.exploration import ModeActor, make_gaussian_exploration_policy
 from torchrl_ndi.nn.hidden_sizes import check_hidden_sizes
@@ -15,6 +15,7 @@ from torchrl_ndi.nn.state_action_mlp import StateActionMLP
 from torchrl_ndi.nn.tanh_normal_sampler import TanhNormalSampler
 
 __all__ = [
+    "AdaptiveKernelCritic",
     "GaussianKernelCritic",
     "LearnedCritic",
     "MICritic",

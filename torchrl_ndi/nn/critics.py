@@ -8,7 +8,7 @@ from torch import nn
 
 from torchrl_ndi.nn.standardizer import Standardized
 
-__all__ = ["MICritic", "GaussianKernelCritic", "LearnedCritic"]
+__all__ = ["MICritic", "GaussianKernelCritic", "AdaptiveKernelCritic", "LearnedCritic"]
 
 
 class MICritic(Standardized, nn.Module):
@@ -168,6 +168,90 @@ class GaussianKernelCritic(MICritic):
     def pairwise_standardized(self, x: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
         sq = torch.cdist(x, y).pow(2) / (2 * self.bandwidth**2 * self.state_dim)
         return self.offset - sq.clamp_max(self.max_distance**2 / 2)
+
+
+#: The bandwidths :class:`AdaptiveKernelCritic` chooses among (per-dimension standard deviations).
+ADAPTIVE_BANDWIDTHS = tuple(float(b) for b in torch.logspace(math.log10(0.02), math.log10(2.0), 15))
+
+
+class AdaptiveKernelCritic(GaussianKernelCritic):
+    """The Gaussian-kernel critic at the NWJ optimum of its family on the policy's own transitions.
+
+    :class:`GaussianKernelCritic` with ``bandwidth`` and ``offset`` not fixed but re-chosen by
+    :meth:`adapt` to maximise the NWJ bound of ``I(s_t; s_{t+1})`` (Kim et al., NeurIPS 2021,
+    Eq. 14) on samples of the current marginals. For a bandwidth ``h`` the best offset has a
+    closed form: with ``d_h`` the truncated squared distance of the critic and ``K_h`` the mean
+    kernel ``exp(-d_h)`` over independent pairs ``(s~_t, s~_{t+1})``, the bound
+    ``c - E[d_h] - e^(c - 1) K_h`` peaks at ``c = 1 - log K_h`` with value
+    ``-log K_h - E_joint[d_h]``, so :meth:`adapt` takes the bandwidth of
+    :data:`ADAPTIVE_BANDWIDTHS` with the largest value and its offset.
+
+    Why: the appendix notes that the SAELBO's slack shrinks as the critic nears the optimal one
+    (``f* = 1 + log p(s' | s) / p(s')``), and a fixed critic's scale decides how much ``lambda_f``
+    weighs. The default fixed kernel (bandwidth 1, offset 1) is a loose bound: on Hopper-v5 its
+    ``r_f`` spans about 0.7 nats (5 %-95 %) over a policy's own transitions, against about
+    5 nats for this critic, whose offset makes ``exp f / e`` the kernel density of a state
+    relative to the policy's average one (as :meth:`GaussianKernelCritic.density_ratio_on_grid`
+    does on a grid). It has no parameter to choose per task. Use it with
+    :class:`~torchrl_ndi.transforms.MIReward`, which calls :meth:`adapt` whenever its memory of
+    recent transitions changes.
+
+    Args:
+        state_dim: size of the state.
+
+    Keyword Args:
+        bandwidths: the candidate bandwidths, per-dimension standard deviations. Default
+            :data:`ADAPTIVE_BANDWIDTHS` (15 geometric steps from 0.02 to 2).
+        max_distance: as in :class:`GaussianKernelCritic`. Default ``5.0``.
+
+    Examples:
+        >>> import torch
+        >>> from torchrl_ndi.transforms import AdaptiveKernelCritic
+        >>> f = AdaptiveKernelCritic(2)
+        >>> s = torch.randn(256, 2)
+        >>> bound = f.adapt(s, s + 0.1 * torch.randn(256, 2))  # a predictable transition
+        >>> bool(bound > 1.0) and f.bandwidth < 1.0
+        True
+    """
+
+    def __init__(self, state_dim: int, *, bandwidths: tuple[float, ...] = ADAPTIVE_BANDWIDTHS,
+                 max_distance: float = 5.0) -> None:
+        bandwidths = tuple(float(b) for b in bandwidths)
+        if not bandwidths or min(bandwidths) <= 0:
+            raise ValueError(f"bandwidths must be a non-empty sequence of numbers > 0, got {bandwidths}.")
+        super().__init__(state_dim, bandwidth=1.0, offset=1.0, max_distance=max_distance)
+        self.bandwidths = bandwidths
+        self.bound: float | None = None  # the NWJ bound (nats) at the last adapt(); None before it
+
+    @torch.no_grad()
+    def adapt(self, states: torch.Tensor, next_states: torch.Tensor) -> float:
+        """Sets ``bandwidth`` and ``offset`` to the NWJ optimum on aligned standardised transitions.
+
+        Args:
+            states, next_states: ``[M, D]`` each, ``M >= 2``, already standardised (the units
+                :meth:`pairwise_standardized` sees); row ``i`` of both is one transition, and
+                rows ``j != i`` stand for independent draws of the marginals.
+
+        Returns:
+            The bound's value in nats at the chosen bandwidth.
+        """
+        if states.shape != next_states.shape or states.ndim != 2 or states.shape[0] < 2:
+            raise ValueError(f"adapt needs aligned [M, D] transitions with M >= 2, got {tuple(states.shape)} "
+                             f"and {tuple(next_states.shape)}.")
+        self.check_states(states)
+        m = states.shape[0]
+        sq = torch.cdist(states.double(), next_states.double()).pow(2) / (2 * self.state_dim)
+        off_diagonal = ~torch.eye(m, dtype=torch.bool, device=states.device)
+        cap = self.max_distance**2 / 2
+        best = None
+        for h in self.bandwidths:
+            d = (sq / h**2).clamp_max(cap)
+            mean_kernel = torch.exp(-d[off_diagonal]).mean()
+            value = float(-torch.log(mean_kernel) - d.diagonal().mean())
+            if best is None or value > best[0]:
+                best = (value, h, float(1.0 - torch.log(mean_kernel)))
+        self.bound, self.bandwidth, self.offset = best
+        return self.bound
 
 
 class LearnedCritic(MICritic):

@@ -1,6 +1,6 @@
 """TorchRL reward transforms: NDI's density and MI rewards, absorbing states, the baselines' rewards."""
 from torchrl_ndi.transforms.absorbing import AbsorbingStateReward
-from torchrl_ndi.nn.critics import GaussianKernelCritic, LearnedCritic, MICritic
+from torchrl_ndi.nn.critics import AdaptiveKernelCritic, GaussianKernelCritic, LearnedCritic, MICritic
 from torchrl_ndi.transforms.density_reward import DensityReward
 from torchrl_ndi.transforms.discriminator_reward import DiscriminatorReward, DiscriminatorRewardForm
 from torchrl_ndi.transforms.mi_reward import MIMarginals, MIReward, MIStandardization, mi_reward_terms
@@ -20,6 +20,7 @@ __all__ = [
     "DiscriminatorRewardForm",
     "SupportReward",
     "median_sigma",
+    "AdaptiveKernelCritic",
     "GaussianKernelCritic",
     "LearnedCritic",
     "MICritic",

@@ -8,7 +8,7 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 
-from torchrl_ndi.nn.critics import MICritic
+from torchrl_ndi.nn.critics import AdaptiveKernelCritic, MICritic
 from torchrl_ndi.transforms.reward_term import RewardMode, RewardTermTransform, next_key
 
 __all__ = ["MIReward", "MIMarginals", "MIStandardization", "mi_reward_terms"]
@@ -218,9 +218,12 @@ class MIReward(RewardTermTransform):
         self.critic.check_states(next_states)
         flat_s = states.reshape(-1, states.shape[-1])
         flat_n = next_states.reshape(-1, next_states.shape[-1])
+        standardization = self._standardization(flat_s, flat_n, marginals)
+        if isinstance(self.critic, AdaptiveKernelCritic) and not marginals:
+            self._adapt(flat_s, flat_n, standardization)  # the batch is the marginals: fit the critic to it
         with torch.no_grad():
             r_f = mi_reward_terms(self.critic, flat_s, flat_n, gamma=self.gamma,
-                                  standardization=self._standardization(flat_s, flat_n, marginals), **marginals)
+                                  standardization=standardization, **marginals)
         return (self.lambda_f * r_f).reshape(*batch_shape, 1)
 
     def reward(
@@ -236,7 +239,9 @@ class MIReward(RewardTermTransform):
         Without ``marginal_*`` the transitions stand for their own marginals (leave-one-out
         means over the others, so give at least 2): the MI term a policy whose occupancy they
         are would be paid, e.g. for :func:`~torchrl_ndi.metrics.diagnose_reward`'s groups.
-        Neither reads nor writes the transform's memory.
+        Neither reads nor writes the transform's memory, and an
+        :class:`~torchrl_ndi.transforms.AdaptiveKernelCritic` is fitted to the marginals for this
+        call only (its bandwidth and offset are restored after).
 
         Args:
             states: ``s_t``, shape ``[..., D]``.
@@ -253,7 +258,16 @@ class MIReward(RewardTermTransform):
                              f"and {tuple(next_states.shape)}.")
         marginals = {} if marginal_states is None else {"marginal_states": marginal_states,
                                                         "marginal_next_states": marginal_next_states}
-        return self._term(states, next_states, **marginals)
+        if not isinstance(self.critic, AdaptiveKernelCritic):
+            return self._term(states, next_states, **marginals)
+        kept = self.critic.bandwidth, self.critic.offset, self.critic.bound
+        try:
+            if marginals:
+                self._adapt(marginal_states, marginal_next_states,
+                            self._standardization(marginal_states, marginal_next_states, {}))
+            return self._term(states, next_states, **marginals)
+        finally:
+            self.critic.bandwidth, self.critic.offset, self.critic.bound = kept
 
     def _memory_marginals(self, sampled: bool = False) -> dict:
         n = self._memory_states.shape[0]
@@ -268,6 +282,21 @@ class MIReward(RewardTermTransform):
     def _remember(self, flat_s: torch.Tensor, flat_n: torch.Tensor) -> None:
         self._memory_states = torch.cat([self._memory_states.to(flat_s), flat_s.detach()])[-self.memory_size:]
         self._memory_next = torch.cat([self._memory_next.to(flat_n), flat_n.detach()])[-self.memory_size:]
+        if isinstance(self.critic, AdaptiveKernelCritic) and self._memory_states.shape[0] >= 2:
+            # the marginals changed: re-fit the critic on aligned transitions of the memory
+            sample = self._memory_marginals(sampled=True)
+            s, n = sample["marginal_states"], sample["marginal_next_states"]
+            self._adapt(s, n, self._standardization(s, n, {}))
+
+    def _adapt(self, s: torch.Tensor, n: torch.Tensor, standardization) -> None:
+        if s.shape[0] < 2:
+            return
+        if standardization is None:
+            s, n = self.critic.standardize(s), self.critic.standardize(n)
+        else:
+            loc, scale = standardization
+            s, n = (s - loc) / scale, (n - loc) / scale
+        self.critic.adapt(s, n)
 
     def term(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> torch.Tensor:
         """Replay-buffer path: marginals from the recent-transition memory (or the rest of the batch)."""
