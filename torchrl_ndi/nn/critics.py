@@ -241,16 +241,15 @@ class AdaptiveKernelCritic(GaussianKernelCritic):
         self.check_states(states)
         m = states.shape[0]
         sq = torch.cdist(states.double(), next_states.double()).pow(2) / (2 * self.state_dim)
-        off_diagonal = ~torch.eye(m, dtype=torch.bool, device=states.device)
-        cap = self.max_distance**2 / 2
-        best = None
-        for h in self.bandwidths:
-            d = (sq / h**2).clamp_max(cap)
-            mean_kernel = torch.exp(-d[off_diagonal]).mean()
-            value = float(-torch.log(mean_kernel) - d.diagonal().mean())
-            if best is None or value > best[0]:
-                best = (value, h, float(1.0 - torch.log(mean_kernel)))
-        self.bound, self.bandwidth, self.offset = best
+        h = torch.tensor(self.bandwidths, dtype=torch.float64, device=states.device)
+        d = (sq / h.pow(2)[:, None, None]).clamp_max(self.max_distance**2 / 2)  # [H, M, M], all bandwidths at once
+        joint = d.diagonal(dim1=-2, dim2=-1)  # aligned pairs
+        k = torch.exp(-d)
+        mean_kernel = (k.sum((-2, -1)) - torch.exp(-joint).sum(-1)) / (m * (m - 1))  # independent pairs j != i
+        values = -torch.log(mean_kernel) - joint.mean(-1)
+        best = int(values.argmax())
+        self.bound, self.bandwidth = float(values[best]), self.bandwidths[best]
+        self.offset = float(1.0 - torch.log(mean_kernel[best]))
         return self.bound
 
 
