@@ -128,6 +128,12 @@ class MIReward(RewardTermTransform):
 
     ``lambda_f = 0`` adds exactly zero (the critic is not evaluated).
 
+    With an :class:`~torchrl_ndi.transforms.AdaptiveKernelCritic` the critic follows the
+    marginals: it is refitted (:meth:`~torchrl_ndi.transforms.AdaptiveKernelCritic.adapt`) on
+    ``marginal_samples`` transitions of the memory whenever a twentieth of the memory is new
+    (every replay-buffer write of 50 transitions, or every 50 env steps, with the defaults), and
+    on the batch itself when the marginals are the batch.
+
     Args:
         critic: an :class:`~torchrl_ndi.transforms.MICritic` (fixed
             :class:`~torchrl_ndi.transforms.GaussianKernelCritic` by default in NDI,
@@ -200,6 +206,7 @@ class MIReward(RewardTermTransform):
             trainable = any(p.requires_grad for p in critic.parameters())
             standardization = MIStandardization.CRITIC if trainable else MIStandardization.MARGINALS
         self.standardization = standardization
+        self._unfitted = 0  # transitions remembered since an AdaptiveKernelCritic was last fitted
         self.register_buffer("_memory_states", torch.zeros(0, critic.state_dim), persistent=False)
         self.register_buffer("_memory_next", torch.zeros(0, critic.state_dim), persistent=False)
 
@@ -282,8 +289,13 @@ class MIReward(RewardTermTransform):
     def _remember(self, flat_s: torch.Tensor, flat_n: torch.Tensor) -> None:
         self._memory_states = torch.cat([self._memory_states.to(flat_s), flat_s.detach()])[-self.memory_size:]
         self._memory_next = torch.cat([self._memory_next.to(flat_n), flat_n.detach()])[-self.memory_size:]
-        if isinstance(self.critic, AdaptiveKernelCritic) and self._memory_states.shape[0] >= 2:
-            # the marginals changed: re-fit the critic on aligned transitions of the memory
+        if not isinstance(self.critic, AdaptiveKernelCritic):
+            return
+        self._unfitted += flat_s.shape[0]
+        stale = self.critic.bound is None or self._unfitted * 20 >= self.memory_size
+        if self._memory_states.shape[0] >= 2 and stale:
+            # a twentieth of the marginals is new: re-fit the critic on aligned transitions of the memory
+            self._unfitted = 0
             sample = self._memory_marginals(sampled=True)
             s, n = sample["marginal_states"], sample["marginal_next_states"]
             self._adapt(s, n, self._standardization(s, n, {}))
