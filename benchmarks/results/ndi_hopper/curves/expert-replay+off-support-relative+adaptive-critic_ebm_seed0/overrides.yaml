@@ -1,0 +1,15 @@
+- env.name=Hopper-v5
+- density.model=ebm
+- sac.total_frames=60000
+- seed=0
+- logger.log_dir=/root/runs/ndi_hopper
+- logger.exp_name=expert-replay+off-support-relative+adaptive-critic
+- env.max_episode_steps=1000
+- eval.interval=10000
+- checkpoint.interval=10000
+- threads=1
+- progress=false
+- expert_replay.fraction=0.5
+- reward.absorbing_reward=off_support
+- reward.absorbing_relative=true
+- reward.critic=adaptive
