@@ -14,6 +14,7 @@ from torchrl.envs import EnvBase
 from torchrl_ndi.atomic_io import atomic_write_text
 from torchrl_ndi.data.perturbation import perturb_pairs
 from torchrl_ndi.data.random_rollouts import random_policy_transitions
+from torchrl_ndi.transforms.reward_term import next_key
 
 __all__ = ["RewardDiagnostic", "RewardGroupStatistics", "diagnose_reward"]
 
@@ -190,11 +191,12 @@ def diagnose_reward(
         checks[f"a fall is worth less than 90 % of the random policy's steps ({100 * above:.0f} %)"] = above >= 0.9
     mi_stats = []
     if mi_reward is not None:
-        next_key = ("next", observation_key) if isinstance(observation_key, str) else ("next", *observation_key)
+        next_observation_key = next_key(observation_key)
         for name, td in (("expert", demonstrations), ("random policy", rand)):
-            states, next_states = td.get(observation_key, None), td.get(next_key, None)
+            states, next_states = td.get(observation_key, None), td.get(next_observation_key, None)
             if states is None or next_states is None:
-                raise KeyError(f"mi_reward needs {observation_key!r} and {next_key!r} in the {name}'s transitions.")
+                raise KeyError(f"mi_reward needs {observation_key!r} and {next_observation_key!r} in the {name}'s "
+                               "transitions.")
             term = torch.as_tensor(mi_reward(states.to(obs.device), next_states.to(obs.device))).reshape(-1)
             if not bool(torch.isfinite(term).all()):
                 raise ValueError("The MI term is not finite on some transitions; check the critic.")
