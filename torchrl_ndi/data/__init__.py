@@ -9,6 +9,7 @@ from torchrl_ndi.data.demonstrations import (
     validate_transitions,
 )
 from torchrl_ndi.data.expert_replay import ExpertReplayMix
+from torchrl_ndi.data.lockstep_replay import PerSeedSampler, interleave_seeds, make_lockstep_replay_buffer
 from torchrl_ndi.data.minari_format import (
     MinariReader,
     load_minari_demonstrations,
@@ -21,6 +22,9 @@ from torchrl_ndi.data.random_rollouts import random_policy_transitions
 __all__ = [
     "TRAJECTORY_KEY",
     "ExpertReplayMix",
+    "PerSeedSampler",
+    "interleave_seeds",
+    "make_lockstep_replay_buffer",
     "MinariReader",
     "collect_demonstrations",
     "load_demonstrations",

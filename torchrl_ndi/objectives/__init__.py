@@ -2,6 +2,7 @@
 from torchrl_ndi.objectives.density_nll import DensityNLLLoss
 from torchrl_ndi.nn.matmul_dtype import default_matmul_dtype
 from torchrl_ndi.objectives.fused_sac import FusedSACLoss
+from torchrl_ndi.objectives.lockstep_sac import LockstepSACLoss, LockstepSoftUpdate
 from torchrl_ndi.objectives.gail import GAILDiscriminatorLoss
 from torchrl_ndi.objectives.gradient_penalty import interpolated_gradient_penalty
 from torchrl_ndi.objectives.red import REDPredictorLoss
@@ -13,5 +14,5 @@ from torchrl_ndi.objectives.score_matching import (
     SlicedScoreMatchingLoss,
 )
 
-__all__ = ["FusedSACLoss", "default_matmul_dtype", "DensityNLLLoss", "GAILDiscriminatorLoss", "REDPredictorLoss", "NWJCriticLoss", "SlicedScoreMatchingLoss", "ScoreMatchingVariant", "ProjectionDistribution",
+__all__ = ["FusedSACLoss", "LockstepSACLoss", "LockstepSoftUpdate", "default_matmul_dtype", "DensityNLLLoss", "GAILDiscriminatorLoss", "REDPredictorLoss", "NWJCriticLoss", "SlicedScoreMatchingLoss", "ScoreMatchingVariant", "ProjectionDistribution",
            "ValueDICELoss", "orthogonal_regularization", "interpolated_gradient_penalty"]

@@ -16,9 +16,14 @@ class SACUpdater:
     and the original SAC), then the target Q-networks are moved by Polyak averaging. A fixed
     temperature (``fixed_alpha=True``) has no optimiser.
 
+    A :class:`~torchrl_ndi.objectives.LockstepSACLoss` (``K`` seeds' parameters stacked, with
+    its :class:`~torchrl_ndi.objectives.LockstepSoftUpdate`) is stepped the same way: its
+    per-seed losses are summed before the backward pass, each seed's slice of a parameter gets
+    that seed's own gradient, and Adam, element-wise, steps each slice as it would a run of its own.
+
     Args:
-        loss: a :class:`~torchrl.objectives.SACLoss`.
-        target_updater: its :class:`~torchrl.objectives.SoftUpdate`.
+        loss: a :class:`~torchrl.objectives.SACLoss` (or a ``LockstepSACLoss``).
+        target_updater: its :class:`~torchrl.objectives.SoftUpdate` (or ``LockstepSoftUpdate``).
 
     Keyword Args:
         actor_lr, critic_lr, alpha_lr: Adam learning rates (SAC: ``3e-4`` each). They also hold
@@ -97,7 +102,7 @@ class SACUpdater:
         return dict(self._optimizers)
 
     def step(self, batch: TensorDictBase) -> dict[str, torch.Tensor]:
-        """One update on ``batch``; returns the detached loss terms (tensors, no host sync).
+        """One update on ``batch``; returns the detached loss terms (tensors, no host sync; per seed for a lock-step loss).
 
         The three losses touch disjoint parameters (the actor loss reads detached Q-parameters
         and a detached temperature, the critic's target is computed without gradient, the
@@ -107,7 +112,7 @@ class SACUpdater:
         out = self.loss(batch)
         for opt in self._optimizers.values():
             opt.zero_grad(set_to_none=True)
-        sum(out[key] for key in self._loss_keys).backward()
+        sum(out[key].sum() for key in self._loss_keys).backward()
         for opt in self._optimizers.values():
             opt.step()
         self.target_updater.step()
