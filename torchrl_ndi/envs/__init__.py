@@ -26,8 +26,8 @@ if ROOM_WORLD_CHAIN_ID not in gym.registry:
     gym.register(id=ROOM_WORLD_CHAIN_ID, entry_point="torchrl_ndi.envs.room_world:RoomWorldEnv", max_episode_steps=100,
                  kwargs={"layout": "chain"})
 
-from torchrl_ndi.envs.factory import episode_limit, make_env  # noqa: E402
+from torchrl_ndi.envs.factory import episode_limit, make_env, make_lockstep_env  # noqa: E402
 
-__all__ = ["make_env", "episode_limit", "POINT_REACH_ID", "PointReachEnv", "PointReachExpert", "make_point_reach_expert",
+__all__ = ["make_env", "make_lockstep_env", "episode_limit", "POINT_REACH_ID", "PointReachEnv", "PointReachExpert", "make_point_reach_expert",
            "ROOM_WORLD_ID", "ROOM_WORLD_CHAIN_ID", "ROOM_WORLD_LAYOUTS", "ROOM_WORLD_ENV_LAYOUTS", "RoomWorldEnv", "room_world_layout", "room_world_expert_actions",
            "rooms_visited"]

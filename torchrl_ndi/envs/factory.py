@@ -1,13 +1,16 @@
 """Building the TorchRL environments of a run."""
 from __future__ import annotations
 
+from collections.abc import Sequence
+from functools import partial
+
 import gymnasium as gym
 import torch
-from torchrl.envs import DoubleToFloat, EnvBase, GymEnv, TransformedEnv
+from torchrl.envs import DoubleToFloat, EnvBase, GymEnv, SerialEnv, TransformedEnv
 
 import torchrl_ndi.envs  # noqa: F401  (registers the package's Gymnasium tasks)
 
-__all__ = ["make_env"]
+__all__ = ["make_env", "make_lockstep_env"]
 
 
 def make_env(env_id: str, *, device: torch.device | str = "cpu", seed: int | None = None) -> EnvBase:
@@ -26,6 +29,30 @@ def make_env(env_id: str, *, device: torch.device | str = "cpu", seed: int | Non
     if seed is not None:
         env.set_seed(int(seed))
     return env
+
+
+def make_lockstep_env(env_id: str, *, seeds: Sequence[int], device: torch.device | str = "cpu") -> SerialEnv:
+    """``K`` copies of :func:`make_env` ``(env_id)`` stepped as one batched env, copy ``k`` seeded ``seeds[k]``.
+
+    TorchRL's :class:`~torchrl.envs.SerialEnv` (in-process: on a 2-core machine a process per
+    copy only adds traffic); its batch dimension is the seed, so a collector's ``[K, n]``
+    batches hold seed ``k``'s transitions in row ``k``. Each copy resets on its own when its
+    episode ends, from its own seeded RNG, as a single run's env would.
+
+    Raises:
+        ValueError: no seeds, or a seed given twice.
+
+    Examples:
+        >>> from torchrl_ndi.envs import POINT_REACH_ID, make_lockstep_env
+        >>> env = make_lockstep_env(POINT_REACH_ID, seeds=[0, 1, 2])
+        >>> env.batch_size, env.reset()["observation"].shape[0]
+        (torch.Size([3]), 3)
+    """
+    seeds = [int(s) for s in seeds]
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise ValueError(f"Lock-step env copies need distinct seeds, at least one; got {seeds}.")
+    return SerialEnv(len(seeds), [partial(make_env, env_id, device=device, seed=seed) for seed in seeds],
+                     device=device)
 
 
 def episode_limit(env_id: str, max_episode_steps: int | None = None) -> int:

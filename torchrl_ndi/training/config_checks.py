@@ -62,6 +62,11 @@ def _sizes(v):
     return isinstance(v, (list, tuple)) and len(v) > 0 and all(_positive_int(x) for x in v)
 
 
+def _seed_list(v):
+    return (isinstance(v, (list, tuple)) and len(v) > 0 and all(_non_negative_int(x) for x in v)
+            and len(set(v)) == len(v))
+
+
 def _scale(v):
     return v == "spread" or _positive(v)
 
@@ -84,6 +89,7 @@ CONFIG_RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
     (r"(^|\.)gamma$", _discount, "a number in (0, 1)"),
     (r"(^|\.)tau$", _unit_interval, "a number in (0, 1]"),
     (r"(^|\.)[a-z_]*hidden_sizes$", _sizes, "a non-empty list of integers > 0, e.g. [256,256]"),
+    (r"^lockstep\.seeds$", _seed_list, "a non-empty list of distinct integers >= 0, e.g. [0,1,2]"),
     (r"^reward\.scale$", _scale, "a number > 0 or 'spread'"),
     (r"^demonstrations\.source$", lambda v: v in DEMONSTRATION_SOURCES, f"one of {', '.join(DEMONSTRATION_SOURCES)}"),
     (r"^demonstrations\.reader$", lambda v: v in [r.value for r in MinariReader],

@@ -26,7 +26,8 @@ class RunRecorder:
     Keyword Args:
         evaluator: the run's :class:`~torchrl_ndi.training.BestPolicyEvaluator`.
         logger: a TorchRL logger, or ``None`` for none.
-        checkpointer: the run's :class:`~torchrl_ndi.training.Checkpointer`.
+        checkpointer: the run's :class:`~torchrl_ndi.training.Checkpointer`; ``None`` when
+            something else checkpoints (a lock-step run checkpoints its seeds together).
         stateful: what the checkpoint saves (``{name: object with state_dict}``).
         eval_interval, checkpoint_interval: env frames between evaluations and checkpoints.
         total_frames: the run's budget (the last batch always evaluates and checkpoints).
@@ -48,7 +49,7 @@ class RunRecorder:
         (True, 1.0)
     """
 
-    def __init__(self, *, evaluator: BestPolicyEvaluator, logger, checkpointer: Checkpointer, stateful: dict[str, Any],
+    def __init__(self, *, evaluator: BestPolicyEvaluator, logger, checkpointer: Checkpointer | None, stateful: dict[str, Any],
                  eval_interval: int, checkpoint_interval: int, total_frames: int, frames: int, bar=None) -> None:
         self.evaluator = evaluator
         self.logger = logger
@@ -88,6 +89,7 @@ class RunRecorder:
             metrics["train/fps"] = self.fps(frames)
             for name, value in metrics.items():
                 self.logger.log_scalar(name, float(value), step=frames)
-        if is_due(frames, self.checkpoint_interval, batch_frames, self.total_frames) or force:
+        if self.checkpointer is not None and (
+                is_due(frames, self.checkpoint_interval, batch_frames, self.total_frames) or force):
             self.checkpointer.save(self.stateful, frames=frames)
         return result

@@ -1,0 +1,116 @@
+"""Train K seeds of the SAC expert (``train_expert.py``) in lock-step, in one process.
+
+    python examples/train_expert_lockstep.py env=hopper lockstep.seeds=[0,1,2] threads=2
+
+The K seeds' networks are stacked along a leading seed dimension and updated by one batched
+pass; each seed has its own env copy, actor noise, replay rows and temperature. Each seed's
+folder (``seed<N>`` beside the group's ``lockstep_seeds...``) holds its logs, ``best_policy.pt``
+and ``final_policy.pt`` as its own ``train_expert.py`` run would; the group's folder holds the
+one checkpoint, so re-running the same command resumes all K.
+"""
+from __future__ import annotations
+
+import logging
+
+import hydra
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+from torchrl.collectors import Collector
+
+from torchrl_ndi.data import interleave_seeds, make_lockstep_replay_buffer
+from torchrl_ndi.envs import make_env, make_lockstep_env
+from torchrl_ndi.training import (
+    BestPolicyEvaluator,
+    Checkpointer,
+    finish_run,
+    is_due,
+    LockstepSACAgent,
+    make_run_logger,
+    progress_bar,
+    ReplayBufferState,
+    RunRecorder,
+    start_lockstep_run,
+    UpdateSchedule,
+)
+
+log = logging.getLogger("train_expert_lockstep")
+OmegaConf.register_new_resolver("join", lambda values: "-".join(str(v) for v in values), replace=True)
+
+
+@hydra.main(config_path="config", config_name="train_expert_lockstep", version_base="1.3")
+def main(cfg: DictConfig) -> list[float]:
+    # checked settings; the group's folder and one per seed, each claimed; threads
+    run = start_lockstep_run(OmegaConf.to_container(cfg, resolve=True), run_dir=HydraConfig.get().runtime.output_dir)
+    seeds, device, max_steps, k = run.seeds, run.device, run.max_steps, len(run.seeds)
+    if cfg.checkpoint.start_from:
+        raise SystemExit("error: checkpoint.start_from is for single runs (train_expert.py); lock-step runs "
+                         "resume from their group's own checkpoint.")
+
+    # ---- K stacked SAC agents and their replay buffer (each seed sampled on its own) -------------
+    agent = LockstepSACAgent.from_config(make_env(cfg.env.name, device=device), cfg.sac, seeds=seeds, device=device)
+    replay_buffer = make_lockstep_replay_buffer(num_seeds=k, capacity=cfg.sac.buffer_size,
+                                                batch_size=cfg.sac.batch_size,
+                                                generators=agent.sampling_generators, device=device)
+
+    # ---- Per seed: evaluation on its own env (the best true return is kept in its folder) ----------
+    evaluators = [BestPolicyEvaluator(make_env(cfg.env.name, device=device, seed=seed + 10_000), seed_agent.actor,
+                                      episodes=cfg.eval.episodes, max_steps=max_steps, path=folder / "best_policy.pt",
+                                      select_by="return",
+                                      keep_dir=folder / "policies" if cfg.eval.keep_policies else None)
+                  for seed, seed_agent, folder in zip(seeds, agent.seed_agents, run.seed_dirs)]
+
+    # ---- One checkpoint for the group, and resuming ------------------------------------------
+    checkpointer = Checkpointer(run.dir / "checkpoint.pt")
+    stateful = {"agent": agent, "replay_buffer": ReplayBufferState(replay_buffer, directory=run.dir / "replay_buffer"),
+                "sampler": replay_buffer.sampler, **agent.updater.optimizers(),
+                **{f"evaluator_seed{seed}": evaluator for seed, evaluator in zip(seeds, evaluators)}}
+    frames = 0  # per seed
+    if cfg.checkpoint.resume and checkpointer.exists():
+        frames = int(checkpointer.restore(stateful)["frames"])
+        log.info("resumed %d seeds from %s at %d frames each", k, checkpointer.path, frames)
+    # each copy seeded as a single run of its seed (reseeded with seed + frames on resuming, as single runs are)
+    train_env = make_lockstep_env(cfg.env.name, seeds=[seed + frames for seed in seeds], device=device)
+    loggers = [make_run_logger(cfg.logger.backend, folder, config, resume_step=frames or None)
+               for folder, config in zip(run.seed_dirs, run.seed_configs)]
+
+    total = cfg.sac.total_frames
+    n = cfg.sac.frames_per_batch
+    collector = Collector(train_env, agent.policy, frames_per_batch=k * n, total_frames=k * (total - frames),
+                          device=device, auto_register_policy_transforms=False) if frames < total else []
+    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
+    bar = progress_bar(total=total, initial=frames, desc=f"SAC {cfg.env.name} x{k}", disable=not cfg.progress)
+    recorders = [RunRecorder(evaluator=evaluator, logger=logger, checkpointer=None, stateful={},
+                             eval_interval=cfg.eval.interval, checkpoint_interval=cfg.checkpoint.interval,
+                             total_frames=total, frames=frames)
+                 for evaluator, logger in zip(evaluators, loggers)]
+
+    # ---- SAC on the env reward, K seeds per step ----------------------------------------------
+    agent.policy.uniform = frames < cfg.sac.init_random_frames  # SAC's warm-up: uniform actions per seed
+    for data in collector:  # [K, n]: seed k's transitions in row k
+        replay_buffer.extend(interleave_seeds(data, k))
+        frames += data.shape[1]
+        bar.update(data.shape[1])
+        metrics = {}
+        for _ in range(schedule.updates(frames=frames, new_frames=data.shape[1])):
+            metrics = agent.updater.step(replay_buffer.sample().reshape(k, -1))  # every entry of shape [K]
+        agent.policy.uniform = frames < cfg.sac.init_random_frames
+        evaluating = is_due(frames, cfg.eval.interval, data.shape[1], total)
+        for index, recorder in enumerate(recorders):
+            if evaluating:
+                agent.sync_seed(index)  # the seed's own actor now holds its trained parameters
+            recorder.record(frames, data.shape[1], {f"train/{name}": value[index] for name, value in metrics.items()})
+        if is_due(frames, cfg.checkpoint.interval, data.shape[1], total):
+            checkpointer.save(stateful, frames=frames)
+    bar.close()
+    if collector:
+        collector.shutdown()
+    for index, (seed_agent, folder) in enumerate(zip(agent.seed_agents, run.seed_dirs)):
+        agent.sync_seed(index)
+        finish_run(evaluators[index].env, seed_agent.actor, env_id=cfg.env.name, run_dir=folder, frames=frames,
+                   episodes=cfg.eval.episodes, max_steps=max_steps)
+    run.release()
+    return [evaluator.best for evaluator in evaluators]
+
+
+if __name__ == "__main__":
+    main()

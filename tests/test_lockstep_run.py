@@ -1,0 +1,73 @@
+"""examples/train_expert_lockstep.py: K seeds in one process, each seed's folder laid out as its own run."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+from torchrl_ndi.envs import POINT_REACH_ID
+from torchrl_ndi.training import load_policy
+
+from conftest import assert_beats_random, point_reach_random_returns
+
+ROOT = Path(__file__).resolve().parents[1]
+SMALL = ["env=point_reach", "sac.hidden_sizes=[64,64]", "sac.batch_size=128", "sac.frames_per_batch=50",
+         "progress=false", "logger.backend=csv", "threads=1"]
+
+
+def _run(tmp: Path, *overrides: str, check: bool = True) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, str(ROOT / "examples" / "train_expert_lockstep.py"), f"logger.log_dir={tmp}", *SMALL,
+           *overrides]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    if check:
+        assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
+
+
+def test_each_seed_gets_its_own_run_folder_and_the_group_resumes(tmp_path):
+    args = ["lockstep.seeds=[3,8]", "sac.init_random_frames=200", "eval.interval=300", "checkpoint.interval=300",
+            "logger.exp_name=ls"]
+    _run(tmp_path, *args, "sac.total_frames=600")
+    task = tmp_path / "ls" / POINT_REACH_ID
+    group = task / "lockstep_seeds3-8"
+    ckpt = torch.load(group / "checkpoint.pt", weights_only=False)
+    assert ckpt["counters"]["frames"] == 600  # per seed
+    assert ckpt["objects"]["replay_buffer"]["size"] == 1200  # both seeds' rows
+    for seed in (3, 8):
+        folder = task / f"seed{seed}"
+        config = json.loads((folder / "run_config.json").read_text())
+        assert config["config"]["seed"] == seed and "lockstep" not in config["config"]
+        assert (folder / "best_policy.pt").exists() and (folder / "final_policy.pt").exists()
+    proc = _run(tmp_path, *args, "sac.total_frames=900")
+    assert "resumed 2 seeds" in proc.stderr + proc.stdout
+    finals = []
+    for seed in (3, 8):
+        folder = task / f"seed{seed}"
+        rows = (folder / "logs" / "scalars" / "eval" / "return.csv").read_text().split()
+        assert [int(r.split(",")[0]) for r in rows] == [300, 600, 900]
+        final = torch.load(folder / "final_policy.pt", weights_only=True)
+        assert final["frames"] == 900
+        finals.append(final["eval_return"])
+        # the seed's best policy loads as any single run's does
+        actor, record, env_id = load_policy(folder)
+        assert env_id == POINT_REACH_ID and record["frames"] in (300, 600, 900)
+    assert finals[0] != finals[1]  # two seeds, two different policies
+
+
+def test_bad_lockstep_seeds_end_with_one_line(tmp_path):
+    proc = _run(tmp_path, "lockstep.seeds=[1,1]", check=False)
+    assert proc.returncode == 2
+    assert "lockstep.seeds=[1, 1]: must be a non-empty list of distinct integers" in proc.stderr
+
+
+@pytest.mark.slow
+def test_lockstep_seeds_each_beat_the_random_policy_with_margin(tmp_path):
+    _run(tmp_path, "lockstep.seeds=[0,1,2]", "sac.total_frames=3000", "sac.init_random_frames=500",
+         "eval.interval=1000", "checkpoint.interval=3000", "logger.exp_name=learn")
+    returns = [torch.load(tmp_path / "learn" / POINT_REACH_ID / f"seed{s}" / "final_policy.pt",
+                          weights_only=True)["eval_return"] for s in (0, 1, 2)]
+    assert_beats_random(returns, point_reach_random_returns())

@@ -1,0 +1,104 @@
+"""The run folders of a lock-step run: one per seed, laid out as that seed's own run, and one for the group."""
+from __future__ import annotations
+
+import copy
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping
+
+import torch
+from omegaconf import OmegaConf
+
+from torchrl_ndi.atomic_io import atomic_write_text
+from torchrl_ndi.envs import episode_limit
+from torchrl_ndi.training.config_checks import check_config
+from torchrl_ndi.training.run_folder import RunFolder
+
+__all__ = ["LockstepRunStart", "start_lockstep_run", "seed_config"]
+
+
+def seed_config(config: Mapping[str, Any], seed: int) -> dict[str, Any]:
+    """The single-run config of one seed of a lock-step config: ``seed`` set, the ``lockstep`` block dropped.
+
+    It is what a single run of that seed would be given, so the seed's folder holds the same
+    ``run_config.json`` and a sweep report reads it as that run.
+
+    Examples:
+        >>> from torchrl_ndi.training import seed_config
+        >>> seed_config({"seed": 0, "lockstep": {"seeds": [3, 4]}, "sac": {"tau": 0.005}}, 4)
+        {'seed': 4, 'sac': {'tau': 0.005}}
+    """
+    out = copy.deepcopy(dict(config))
+    out.pop("lockstep", None)
+    out["seed"] = int(seed)
+    return out
+
+
+@dataclass
+class LockstepRunStart:
+    """What :func:`start_lockstep_run` set up.
+
+    Attributes:
+        seeds: the seeds, in the order of the stacked rows.
+        dir: the group's folder (its checkpoint and replay buffer).
+        folder: its :class:`~torchrl_ndi.training.RunFolder` claim.
+        seed_dirs: each seed's run folder, where a single run of that seed would write.
+        seed_folders: their claims, each tied to :func:`seed_config` of its seed.
+        seed_configs: those configs.
+        device: the torch device.
+        max_steps: the evaluation episode limit.
+    """
+
+    seeds: list[int]
+    dir: Path
+    folder: RunFolder
+    seed_dirs: list[Path]
+    seed_folders: list[RunFolder]
+    seed_configs: list[dict[str, Any]]
+    device: torch.device
+    max_steps: int
+
+    def release(self) -> None:
+        """Releases every folder claim (the end of the run)."""
+        for folder in (*self.seed_folders, self.folder):
+            folder.release()
+
+
+def start_lockstep_run(config: Mapping[str, Any], *, run_dir: str | os.PathLike,
+                       seed_dir: str = "seed{seed}") -> LockstepRunStart:
+    """:func:`~torchrl_ndi.training.start_run` for ``config["lockstep"]["seeds"]`` trained in one process.
+
+    Checks the config (one line and exit status 2 on a bad setting), claims the group folder
+    ``run_dir`` under the whole config and, beside it, one folder per seed (``seed_dir``
+    formatted with the seed, relative to ``run_dir``'s parent: where the script's single runs
+    go) under that seed's :func:`seed_config`, with that config in its ``.hydra/config.yaml`` (as
+    Hydra writes a single run's), so a seed's logs, evaluations and policies sit where its own
+    run's would and read as its (:func:`~torchrl_ndi.training.load_policy`); then sets the threads. Torch's global seed is set per seed where
+    each seed's networks are built (:class:`~torchrl_ndi.training.LockstepSACAgent`).
+    """
+    check_config(config, exit_on_error=True)
+    seeds = [int(s) for s in config["lockstep"]["seeds"]]
+    env = config["env"]
+    max_steps = episode_limit(env["name"], env.get("max_episode_steps"))
+    allow_change = bool(config.get("checkpoint", {}).get("allow_config_change", False))
+    run_dir = Path(run_dir)
+    folder = RunFolder.claim(run_dir, config, allow_config_change=allow_change)
+    seed_dirs, seed_folders, seed_configs = [], [], []
+    try:
+        for seed in seeds:
+            cfg = seed_config(config, seed)
+            path = run_dir.parent / seed_dir.format(seed=seed)
+            seed_folders.append(RunFolder.claim(path, cfg, allow_config_change=allow_change))
+            # the resolved config where Hydra leaves a single run's, for load_policy and the sweep reports
+            atomic_write_text(OmegaConf.to_yaml(OmegaConf.create(cfg)), path / ".hydra" / "config.yaml")
+            seed_dirs.append(path)
+            seed_configs.append(cfg)
+    except BaseException:
+        for claimed in (*seed_folders, folder):
+            claimed.release()
+        raise
+    if config.get("threads"):
+        torch.set_num_threads(config["threads"])
+    return LockstepRunStart(seeds=seeds, dir=run_dir, folder=folder, seed_dirs=seed_dirs, seed_folders=seed_folders,
+                            seed_configs=seed_configs, device=torch.device(config["device"]), max_steps=max_steps)
