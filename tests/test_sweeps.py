@@ -206,3 +206,26 @@ def test_report_reads_a_hydra_multirun_of_an_example(tmp_path):
     assert records[0].spec.settings == {"bc.epochs": "2", "eval.episodes": "2", "threads": "1", "progress": "False"}
     report = write_report(tmp_path).read_text()
     assert "| torchrl_ndi/PointReach-v0 | bc |" in report and "2 of 2 runs finished" in report
+
+
+def test_lockstep_sweep_trains_a_cells_seeds_in_one_process_and_reports_them_as_runs(tmp_path):
+    sac = {"sac.total_frames": 300, "sac.init_random_frames": 100, "sac.frames_per_batch": 50, "eval.interval": 300,
+           "sac.hidden_sizes": [16, 16], "sac.batch_size": 32, "eval.episodes": 2, "progress": False, "threads": 1}
+    spec = SweepSpec(name="ls", methods=["sac", "bc"], envs=[POINT_REACH_ID], seeds=[0, 1],
+                     method_overrides={"sac": sac, "bc": BC}, lockstep=True)
+    outcomes = run_sweep(spec, tmp_path, progress=False)
+    assert [(o.run_id.split("/")[0], o.status) for o in outcomes] == [("sac", "done")] * 2 + [("bc", "done")] * 2
+    cell = tmp_path / "sac" / "torchrl_ndi-PointReach-v0" / "default"
+    assert sorted(p.name for p in cell.iterdir()) == ["lockstep_seeds0-1", "seed0", "seed1"]
+    done = [json.loads((cell / f"seed{s}" / "done.json").read_text()) for s in (0, 1)]
+    assert all(d["frames"] == 300 for d in done)
+    assert "train_expert_lockstep.py" in " ".join(done[0]["command"]) and "lockstep.seeds=[0,1]" in done[0]["command"]
+    # bc has no lock-step script: its seeds ran one by one
+    assert not list((tmp_path / "bc").rglob("lockstep_seeds*"))
+    records = [r for r in collect_runs(tmp_path) if r.spec.method == "sac"]
+    assert len(records) == 2 and all(r.status == "done" and r.steps == [300] for r in records)
+    # a finished seed is skipped; only the seed left to do runs again, alone in its group
+    (cell / "seed1" / "done.json").unlink()
+    again = run_sweep(spec, tmp_path, methods=["sac"], progress=False)
+    assert [o.status for o in again] == ["skipped", "done"]
+    assert (cell / "lockstep_seeds1").is_dir()

@@ -38,6 +38,9 @@ def main(argv: list[str] | None = None) -> int:
     run.add_argument("--only", nargs="+", default=None, help="run only run ids containing all these substrings")
     run.add_argument("--methods", nargs="+", default=None, help="run only these methods (exact names)")
     run.add_argument("--envs", nargs="+", default=None, help="run only these tasks (exact Gymnasium ids)")
+    run.add_argument("--lockstep", action="store_true", default=None,
+                     help="train each cell's seeds in one process where the method has a lock-step script "
+                          "(default: the spec's lockstep key)")
     report = sub.add_parser("report", help="write the tables and curves of a sweep folder")
     report.add_argument("sweep_dir")
     report.add_argument("--out", default=None, help="where to write (default: the sweep folder)")
@@ -52,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
         outcomes = run_sweep(spec, args.out, backend=args.backend, parallel=args.parallel,
                              examples_dir=args.examples_dir, ray_address=args.ray_address,
                              cpus_per_run=args.cpus_per_run, timeout_s=args.timeout, only=args.only,
-                             methods=args.methods, envs=args.envs)
+                             methods=args.methods, envs=args.envs, lockstep=args.lockstep)
         path = write_report(args.out, threshold_fraction=spec.threshold_fraction, title=spec.name)
         failed = [o for o in outcomes if o.status == "failed"]
         logging.info("report written to %s; %d run(s) failed", path, len(failed))

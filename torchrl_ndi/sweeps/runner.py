@@ -19,9 +19,9 @@ import torch
 from tqdm.auto import tqdm
 
 from torchrl_ndi.atomic_io import atomic_write_text
-from torchrl_ndi.sweeps.spec import RunSpec, SweepSpec, default_examples_dir
+from torchrl_ndi.sweeps.spec import LOCKSTEP_SCRIPTS, RunSpec, SweepSpec, default_examples_dir, lockstep_command
 
-__all__ = ["RunOutcome", "run_sweep", "execute_run", "stop_runs", "read_final_result", "DONE_FILE", "FAILED_FILE",
+__all__ = ["RunOutcome", "run_sweep", "execute_run", "execute_lockstep_group", "stop_runs", "read_final_result", "DONE_FILE", "FAILED_FILE",
            "SPEC_FILE", "SWEEP_FILE"]
 
 log = logging.getLogger(__name__)
@@ -87,6 +87,39 @@ def stop_runs() -> int:
     return len(live)
 
 
+def _run_logged(cmd: list[str], log_dir: Path, timeout_s: float | None) -> tuple[int, str, float]:
+    """Runs ``cmd`` with stdout (and then stderr) appended to ``log_dir/output.log``: ``(exit code, stderr, seconds)``."""
+    start = time.perf_counter()
+    with open(log_dir / _LOG_FILE, "a") as out:
+        proc = _spawn(cmd, out)
+        try:
+            _, err = proc.communicate(timeout=timeout_s)
+            code = proc.returncode
+        except subprocess.TimeoutExpired:
+            _stop(proc)
+            code, err = -1, f"timed out after {timeout_s} s\n{proc.stderr.read() if proc.stderr else ''}"
+        finally:
+            with _LIVE_LOCK:
+                _LIVE.discard(proc)
+        out.write(err or "")
+    return code, err or "", time.perf_counter() - start
+
+
+def _record_result(run: RunSpec, run_dir: Path, code: int, err: str, seconds: float, cmd: list[str]) -> RunOutcome:
+    """``done.json`` from the run's ``final_policy.pt`` on success, else ``failed.json`` with the stderr tail."""
+    final = run_dir / "final_policy.pt"
+    if code != 0 or not final.exists():
+        message = err[-4000:] if code != 0 else f"exit code 0 but {final} is missing"
+        atomic_write_text(json.dumps({"exit_code": code, "stderr_tail": message, "command": cmd}, indent=2),
+                          run_dir / FAILED_FILE)
+        return RunOutcome(run.run_id, "failed", seconds, message.strip().splitlines()[-1] if message.strip() else "")
+    done = read_final_result(final)
+    done.update(seconds=seconds, command=cmd)
+    (run_dir / FAILED_FILE).unlink(missing_ok=True)
+    atomic_write_text(json.dumps(done, indent=2), run_dir / DONE_FILE)
+    return RunOutcome(run.run_id, "done", seconds)
+
+
 def execute_run(run: RunSpec, sweep_dir: str | os.PathLike, *, examples_dir: str | os.PathLike | None = None,
                 python: str | None = None, timeout_s: float | None = None) -> RunOutcome:
     """Runs one sweep entry as a subprocess in ``sweep_dir/<run_id>`` unless it is already done.
@@ -102,31 +135,44 @@ def execute_run(run: RunSpec, sweep_dir: str | os.PathLike, *, examples_dir: str
     run_dir.mkdir(parents=True, exist_ok=True)
     atomic_write_text(run.to_json(), run_dir / SPEC_FILE)
     cmd = run.command(python or sys.executable, run_dir, Path(examples_dir or default_examples_dir()))
-    start = time.perf_counter()
-    with open(run_dir / _LOG_FILE, "a") as out:
-        proc = _spawn(cmd, out)
-        try:
-            _, err = proc.communicate(timeout=timeout_s)
-            code = proc.returncode
-        except subprocess.TimeoutExpired:
-            _stop(proc)
-            code, err = -1, f"timed out after {timeout_s} s\n{proc.stderr.read() if proc.stderr else ''}"
-        finally:
-            with _LIVE_LOCK:
-                _LIVE.discard(proc)
-        out.write(err or "")
-    seconds = time.perf_counter() - start
-    final = run_dir / "final_policy.pt"
-    if code != 0 or not final.exists():
-        message = (err or "")[-4000:] if code != 0 else f"exit code 0 but {final} is missing"
-        atomic_write_text(json.dumps({"exit_code": code, "stderr_tail": message, "command": cmd}, indent=2),
-                          run_dir / FAILED_FILE)
-        return RunOutcome(run.run_id, "failed", seconds, message.strip().splitlines()[-1] if message.strip() else "")
-    done = read_final_result(final)
-    done.update(seconds=seconds, command=cmd)
-    (run_dir / FAILED_FILE).unlink(missing_ok=True)
-    atomic_write_text(json.dumps(done, indent=2), run_dir / DONE_FILE)
-    return RunOutcome(run.run_id, "done", seconds)
+    return _record_result(run, run_dir, *_run_logged(cmd, run_dir, timeout_s), cmd)
+
+
+def execute_lockstep_group(runs: list[RunSpec], sweep_dir: str | os.PathLike, *,
+                           examples_dir: str | os.PathLike | None = None, python: str | None = None,
+                           timeout_s: float | None = None) -> list[RunOutcome]:
+    """Runs the seeds of one cell that are not done yet in lock-step, in one process (issue 20).
+
+    The group's folder ``<method>/<env>/<setting>/lockstep_seeds<a-b-c>`` holds its checkpoint and
+    log; each seed's run goes to its own ``seed<N>`` folder, which then gets its ``done.json``
+    (or ``failed.json``) exactly as :func:`execute_run` writes it, so the report reads the seeds
+    as single runs. The wall time recorded for each seed is the group's.
+    """
+    sweep_dir = Path(sweep_dir)
+    pending = [r for r in runs if not (sweep_dir / r.run_id / DONE_FILE).exists()]
+    outcomes = [RunOutcome(r.run_id, "skipped") for r in runs if r not in pending]
+    if not pending:
+        return outcomes
+    cell = (sweep_dir / pending[0].run_id).parent
+    group_dir = cell / ("lockstep_seeds" + "-".join(str(r.seed) for r in pending))
+    group_dir.mkdir(parents=True, exist_ok=True)
+    for run in pending:
+        (sweep_dir / run.run_id).mkdir(parents=True, exist_ok=True)
+        atomic_write_text(run.to_json(), sweep_dir / run.run_id / SPEC_FILE)
+    cmd = lockstep_command(pending, python or sys.executable, group_dir, Path(examples_dir or default_examples_dir()))
+    code, err, seconds = _run_logged(cmd, group_dir, timeout_s)
+    return outcomes + [_record_result(run, sweep_dir / run.run_id, code, err, seconds, cmd) for run in pending]
+
+
+def _tasks(runs: list[RunSpec], lockstep: bool) -> list[tuple[bool, list[RunSpec]]]:
+    """The units of work, ``(in lock-step, runs)``: one run each, or with ``lockstep`` the seeds of
+    each cell of a method that has a lock-step script together."""
+    tasks: dict[tuple, tuple[bool, list[RunSpec]]] = {}
+    for r in runs:
+        together = lockstep and r.method in LOCKSTEP_SCRIPTS
+        key = (r.method, r.env, r.setting_name) if together else (r.run_id,)
+        tasks.setdefault(key, (together, []))[1].append(r)
+    return list(tasks.values())
 
 
 def read_final_result(path: Path) -> dict:
@@ -156,6 +202,7 @@ def run_sweep(
     methods: list[str] | None = None,
     envs: list[str] | None = None,
     progress: bool = True,
+    lockstep: bool | None = None,
 ) -> list[RunOutcome]:
     """Runs every entry of ``spec`` that is not done yet; returns one outcome per run.
 
@@ -182,6 +229,9 @@ def run_sweep(
             would also match every run id containing the task's name).
         envs: run only these tasks (exact Gymnasium ids, e.g. ``["Hopper-v5"]``).
         progress: a progress bar over runs.
+        lockstep: train the seeds of each cell in one process where the method has a lock-step
+            script (:func:`execute_lockstep_group`); ``None``: the spec's ``lockstep``. Give such
+            a group the cores of ``parallel`` single runs (its ``threads`` override).
     """
     if backend not in ("local", "ray"):
         raise ValueError(f"backend must be 'local' or 'ray', got {backend!r}.")
@@ -202,6 +252,12 @@ def run_sweep(
         log.warning("parallel=%d is ignored with backend='ray': Ray schedules the runs (cpus_per_run=%s)",
                     parallel, cpus_per_run)
     kwargs = {"examples_dir": str(examples_dir) if examples_dir else None, "timeout_s": timeout_s}
+    tasks = _tasks(runs, spec.lockstep if lockstep is None else lockstep)
+
+    def execute(task: tuple[bool, list[RunSpec]], **kw) -> list[RunOutcome]:
+        together, task_runs = task
+        return execute_lockstep_group(task_runs, sweep_dir, **kw) if together else [execute_run(task_runs[0], sweep_dir, **kw)]
+
     bar = tqdm(total=len(runs), desc=f"sweep {spec.name}", disable=not progress)
     outcomes: list[RunOutcome] = []
 
@@ -217,8 +273,9 @@ def run_sweep(
         try:
             with ThreadPoolExecutor(max_workers=parallel) as pool:  # threads only wait on subprocesses
                 try:
-                    for outcome in pool.map(lambda r: execute_run(r, sweep_dir, **kwargs), runs):
-                        record(outcome)
+                    for outcomes_of_task in pool.map(lambda t: execute(t, **kwargs), tasks):
+                        for outcome in outcomes_of_task:
+                            record(outcome)
                 finally:
                     if stop_runs():  # an exception or a signal: leave no run behind
                         log.warning("sweep %s interrupted: its running runs were stopped", spec.name)
@@ -232,11 +289,12 @@ def run_sweep(
             raise ImportError("backend='ray' needs Ray: pip install 'torchrl-ndi[sweep]' (or pip install ray).") from err
         if not ray.is_initialized():
             ray.init(address=ray_address, include_dashboard=False, log_to_driver=False)
-        remote = ray.remote(num_cpus=cpus_per_run)(execute_run)
-        pending = [remote.remote(r, str(sweep_dir), **kwargs) for r in runs]
+        remote = ray.remote(num_cpus=cpus_per_run)(execute)
+        pending = [remote.remote(t, **kwargs) for t in tasks]
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
-            record(ray.get(ready[0]))
+            for outcome in ray.get(ready[0]):
+                record(outcome)
     bar.close()
     order = {r.run_id: i for i, r in enumerate(runs)}
     return sorted(outcomes, key=lambda o: order[o.run_id])

@@ -13,7 +13,7 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-__all__ = ["METHOD_SCRIPTS", "RunSpec", "SweepSpec", "default_examples_dir"]
+__all__ = ["METHOD_SCRIPTS", "LOCKSTEP_SCRIPTS", "RunSpec", "SweepSpec", "default_examples_dir", "lockstep_command"]
 
 #: The example script behind each method name, in ``examples/``.
 METHOD_SCRIPTS: dict[str, str] = {
@@ -24,6 +24,11 @@ METHOD_SCRIPTS: dict[str, str] = {
     "red": "red_sac.py",
     "value_dice": "value_dice.py",
     "room_world": "room_world.py",  # Table 4; its "return" is the number of rooms visited
+}
+
+#: The lock-step script of each method that has one (issue 20): K seeds of a cell in one process.
+LOCKSTEP_SCRIPTS: dict[str, str] = {
+    "sac": "train_expert_lockstep.py",
 }
 
 
@@ -108,6 +113,30 @@ class RunSpec:
         return json.dumps(asdict(self), indent=2, sort_keys=True)
 
 
+def lockstep_command(runs: list[RunSpec], python: str, group_dir: Path, examples_dir: Path) -> list[str]:
+    """One command that trains the seeds of ``runs`` -- one cell: the same method, task and settings --
+    in lock-step (the method's :data:`LOCKSTEP_SCRIPTS` script), the group's folder ``group_dir``.
+
+    The script writes each seed's run beside ``group_dir``, in the ``seed<N>`` folder that the
+    seed's own :meth:`RunSpec.run_id` names.
+
+    Raises:
+        ValueError: the runs are not one cell, or the method has no lock-step script.
+    """
+    first = runs[0]
+    if any((r.method, r.env, r.settings, r.overrides) != (first.method, first.env, first.settings, first.overrides)
+           for r in runs):
+        raise ValueError("Lock-step runs must share the method, task, settings and overrides (one cell).")
+    if first.method not in LOCKSTEP_SCRIPTS:
+        raise ValueError(f"{first.method!r} has no lock-step script; methods with one: {sorted(LOCKSTEP_SCRIPTS)}.")
+    script = examples_dir / LOCKSTEP_SCRIPTS[first.method]
+    if not script.exists():
+        raise FileNotFoundError(f"{script} does not exist; pass examples_dir=... (--examples-dir).")
+    values = {**first.overrides, **first.settings, "env.name": first.env,
+              "lockstep.seeds": [r.seed for r in runs], "seed": first.seed}
+    return [python, str(script), f"hydra.run.dir='{group_dir}'", *(f"{k}={_hydra_value(v)}" for k, v in values.items())]
+
+
 def _hydra_value(value: Any) -> str:
     if isinstance(value, (list, tuple)):
         return "[" + ",".join(_hydra_value(v) for v in value) + "]"
@@ -138,6 +167,9 @@ class SweepSpec:
         method_overrides: ``{method: {key: value}}``, fixed per method.
         threshold_fraction: the fraction of the expert's return behind "steps to expert
             level" (Table 9) in the report.
+        lockstep: train the seeds of each cell in one process where the method has a lock-step
+            script (:data:`LOCKSTEP_SCRIPTS`; the others run seed by seed). Off by default: single
+            runs stay the default until lock-step runs are shown to learn alike (issue 20).
 
     Examples:
         >>> from torchrl_ndi.sweeps import SweepSpec
@@ -157,6 +189,7 @@ class SweepSpec:
     overrides: dict[str, Any] = field(default_factory=dict)
     method_overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     threshold_fraction: float = 1.0
+    lockstep: bool = False
 
     def __post_init__(self) -> None:
         unknown = [m for m in [*self.methods, *self.method_overrides,
