@@ -24,18 +24,18 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from torchrl_ndi.data import ExpertReplayMix, random_policy_transitions
 from torchrl_ndi.experts import expert_demonstrations
-from torchrl_ndi.density import load_density, save_density
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.objectives import NWJCriticLoss
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
     Checkpointer,
     finish_run,
+    density_from_config,
     fit_bc,
-    fit_density,
     make_collector,
-    make_density_loss,
     make_run_logger,
+    mi_critic_from_config,
+    ndi_reward_from_config,
     progress_bar,
     ReplayBufferState,
     resume_frames,
@@ -45,7 +45,6 @@ from torchrl_ndi.training import (
     UpdateSchedule,
 )
 from torchrl_ndi.metrics import diagnose_reward
-from torchrl_ndi.transforms import AdaptiveKernelCritic, DensityRewardShape, GaussianKernelCritic, LearnedCritic, ndi_reward
 
 log = logging.getLogger("ndi_sac")
 
@@ -58,48 +57,20 @@ def main(cfg: DictConfig) -> float:
 
     # ---- Expert demonstrations, sub-sampled by seed as in the paper's protocol -------------
     demos = expert_demonstrations(cfg.env.name, seed=cfg.seed, **cfg.demonstrations).to(device)
-    obs_dim, act_dim = demos["observation"].shape[-1], demos["action"].shape[-1]
 
     # ---- Phase 1: density estimation (cached in the run folder) ----------------------------
-    density_path = run_dir / "density.pt"
-    if density_path.exists():
-        density = load_density(density_path, map_location=device)
-    else:
-        # MADE with maximum likelihood, or the EBM with sliced score matching (appendix B)
-        density_loss = make_density_loss(cfg.density.model, obs_dim, act_dim, hidden_sizes=cfg.density.hidden_sizes,
-                                         num_components=cfg.density.num_components,
-                                         spectral_norm=cfg.density.spectral_norm, ssm_variant=cfg.density.ssm_variant,
-                                         device=device)
-        density = density_loss.density
-        fit_density(density_loss, demos, epochs=cfg.density.epochs, batch_size=cfg.density.batch_size,
-                    lr=cfg.density.lr, validation_fraction=cfg.density.validation_fraction,
-                    seed=cfg.seed, progress=cfg.progress)
-        save_density(density, density_path)
+    # MADE with maximum likelihood, or the EBM with sliced score matching (appendix B)
+    density = density_from_config(cfg.density, demos, path=run_dir / "density.pt", seed=cfg.seed,
+                                  progress=cfg.progress, device=device)
 
-    # ---- The NDI reward: log q + lambda_f * r_f, with absorbing states ---------------------
-    if cfg.reward.critic == "fixed":
-        critic = GaussianKernelCritic(obs_dim, bandwidth=cfg.reward.bandwidth)
-    elif cfg.reward.critic == "adaptive":  # the kernel at the NWJ optimum of the policy's recent transitions
-        critic = AdaptiveKernelCritic(obs_dim)
-    elif cfg.reward.critic == "learned":
-        critic = LearnedCritic(obs_dim)
-    else:
-        raise ValueError(f"reward.critic must be 'fixed', 'adaptive' or 'learned', got {cfg.reward.critic!r}.")
-    critic = critic.to(device)
-    critic.fit_standardization(demos["observation"])
+    # ---- The NDI reward: shape(log q) + lambda_f * r_f, with absorbing states ----------------
+    critic = mi_critic_from_config(cfg.reward, demos, device=device)  # fixed, adaptive or learned
     # the map log q -> reward, from robust statistics of the expert's own log q ("log": the paper's);
     # a fall's reward also reads a uniform random policy's pairs (where an untrained learner is)
     random_pairs = random_policy_transitions(make_env(cfg.env.name, device=device), max_steps=max_steps, seed=cfg.seed)
-    reward_shape = DensityRewardShape.from_demonstrations(
-        density, demos, kind=cfg.reward.shape, floor_quantile=cfg.reward.floor_quantile,
-        floor_margin=cfg.reward.floor_margin, scale=cfg.reward.scale, spread_noise=cfg.reward.spread_noise,
-        absorbing=cfg.reward.absorbing_reward, absorbing_quantile=cfg.reward.absorbing_quantile,
-        random_transitions=random_pairs, seed=cfg.seed)
+    reward_transform, reward_shape = ndi_reward_from_config(cfg.reward, density, critic, demos, gamma=cfg.sac.gamma,
+                                                            random_transitions=random_pairs, seed=cfg.seed)
     log.info("density reward: %s", reward_shape)
-    reward_transform = ndi_reward(density, critic, lambda_f=cfg.reward.lambda_f, gamma=cfg.sac.gamma,
-                                  reward_shape=reward_shape, absorbing_states=cfg.reward.absorbing_states,
-                                  absorbing_relative=cfg.reward.absorbing_relative,
-                                  mi_marginals=cfg.reward.mi_marginals, cache_density_reward=cfg.reward.cache_density)
 
     # ---- Environments, and a check of the reward before the long run --------------------------
     train_env = make_env(cfg.env.name, device=device, seed=cfg.seed)

@@ -226,3 +226,39 @@ def test_plain_buffer_and_lockstep_buffer_hold_the_same_rows_per_seed():
     single.extend(data[1, 5:])
     stored = rb.storage[:len(rb)].reshape(-1, 2)[:, 1]
     assert sorted(stored["step"].tolist()) == sorted(single.storage[:len(single)]["step"].tolist())
+
+
+def test_per_seed_transform_gives_each_seed_its_own_reward():
+    import copy
+
+    from torchrl_ndi.density import MADE
+    from torchrl_ndi.transforms import GaussianKernelCritic, PerSeedTransform, ndi_reward
+
+    def reward(seed):
+        torch.manual_seed(seed)
+        return ndi_reward(MADE(3, 2, hidden_sizes=(8, 8)), GaussianKernelCritic(3), lambda_f=0.5, reward_floor=-50.0)
+
+    rewards = [reward(0), reward(1)]
+    alone = [copy.deepcopy(r) for r in rewards]  # the same transforms, to score each seed's rows by themselves
+    g = torch.Generator().manual_seed(0)
+
+    def rows(n):
+        return TensorDict(observation=torch.randn(2, n, 3, generator=g), action=torch.rand(2, n, 2, generator=g),
+                          next=TensorDict(observation=torch.randn(2, n, 3, generator=g), reward=torch.zeros(2, n, 1),
+                                          terminated=torch.rand(2, n, 1, generator=g) < 0.1,
+                                          done=torch.zeros(2, n, 1, dtype=torch.bool)), batch_size=[2, n])
+
+    rb = make_lockstep_replay_buffer(num_seeds=2, capacity=100, batch_size=16, transform=PerSeedTransform(rewards))
+    for _ in range(3):
+        data = rows(20)
+        rb.extend(interleave_seeds(data, 2))
+        for k in range(2):
+            alone[k].inv(data[k].clone())  # the same writes: the density cache and the MI memory
+    batch = rb.sample().reshape(2, 16)
+    for k in range(2):
+        raw = rb.storage[batch["index"][k]].clone()
+        expected = alone[k](raw)["next", "reward"]
+        torch.testing.assert_close(batch["next", "reward"][k], expected)
+    assert not torch.allclose(batch["next", "reward"][0], batch["next", "reward"][1])
+    with pytest.raises(ValueError, match="interleave_seeds"):
+        PerSeedTransform(rewards)(TensorDict(observation=torch.zeros(3, 3), batch_size=[3]))

@@ -71,3 +71,42 @@ def test_lockstep_seeds_each_beat_the_random_policy_with_margin(tmp_path):
     returns = [torch.load(tmp_path / "learn" / POINT_REACH_ID / f"seed{s}" / "final_policy.pt",
                           weights_only=True)["eval_return"] for s in (0, 1, 2)]
     assert_beats_random(returns, point_reach_random_returns())
+
+
+NDI_SMALL = ["density.epochs=100", "density.lr=1e-3", "density.hidden_sizes=[64,64]", "sac.hidden_sizes=[64,64]",
+             "sac.batch_size=128", "sac.init_random_frames=500", "progress=false", "logger.backend=csv", "threads=1"]
+
+
+def _run_ndi(tmp: Path, *overrides: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, str(ROOT / "examples" / "ndi_sac_lockstep.py"), f"logger.log_dir={tmp}", *NDI_SMALL,
+           *overrides]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc
+
+
+def test_ndi_lockstep_seeds_have_their_own_density_reward_and_folder(tmp_path):
+    _run_ndi(tmp_path, "lockstep.seeds=[0,1]", "sac.total_frames=600", "sac.init_random_frames=200",
+             "eval.interval=300", "checkpoint.interval=300", "density.epochs=5", "logger.exp_name=ls")
+    task = tmp_path / "ls" / POINT_REACH_ID
+    assert (task / "made_lockstep_seeds0-1" / "checkpoint.pt").exists()
+    densities = []
+    for seed in (0, 1):
+        folder = task / f"made_seed{seed}"
+        for name in ("density.pt", "reward_diagnostic.md", "best_policy.pt", "final_policy.pt"):
+            assert (folder / name).exists(), (folder, name)
+        rows = (folder / "logs" / "scalars" / "eval" / "imitation_return.csv").read_text().split()
+        assert [int(r.split(",")[0]) for r in rows] == [300, 600]
+        densities.append(torch.load(folder / "density.pt", weights_only=False))
+    # two seeds, two demonstrations subsets and fits: the density models differ
+    first, second = (d["state_dict"] for d in densities)
+    assert any(not torch.equal(first[key], second[key]) for key in first)
+
+
+@pytest.mark.slow
+def test_ndi_lockstep_seeds_each_beat_the_random_policy_with_margin(tmp_path):
+    _run_ndi(tmp_path, "lockstep.seeds=[0,1,2]", "sac.total_frames=3000", "eval.interval=1000", "eval.episodes=5",
+             "logger.exp_name=learn")
+    returns = [torch.load(tmp_path / "learn" / POINT_REACH_ID / f"made_seed{s}" / "final_policy.pt",
+                          weights_only=True)["eval_return"] for s in (0, 1, 2)]
+    assert_beats_random(returns, point_reach_random_returns())

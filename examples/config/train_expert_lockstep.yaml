@@ -8,6 +8,7 @@ defaults:
 lockstep:
   seeds: [0, 1, 2]      # the seeds trained together; torch, the env copy, the actor noise and the replay
                         # sampling of each are seeded from its own seed, whichever seeds share the process
+  seed_dir: seed{seed}  # each seed's folder, beside the group's: where train_expert.py puts that seed's run
 
 hydra:
   run:

@@ -109,6 +109,7 @@ def make_lockstep_replay_buffer(
     batch_size: int,
     generators: Sequence[torch.Generator] | None = None,
     device: torch.device | str = "cpu",
+    transform=None,
 ) -> TensorDictReplayBuffer:
     """A TorchRL replay buffer holding ``capacity`` transitions *per seed* for ``num_seeds`` seeds.
 
@@ -124,6 +125,8 @@ def make_lockstep_replay_buffer(
         batch_size: transitions sampled per seed (the single-run batch size).
         generators: one CPU generator per seed; ``None``: seeded ``0 .. K-1``.
         device: where the storage lives.
+        transform: the buffer's transform, e.g. a :class:`~torchrl_ndi.transforms.PerSeedTransform`
+            of each seed's reward (it sees the interleaved rows on write, the seed-major ones on sample).
     """
     if num_seeds < 1 or capacity < 1 or batch_size < 1:
         raise ValueError(f"num_seeds, capacity and batch_size must be >= 1, got {num_seeds}, {capacity}, {batch_size}.")
@@ -133,4 +136,4 @@ def make_lockstep_replay_buffer(
     if sampler.num_seeds != num_seeds:
         raise ValueError(f"One generator per seed: got {sampler.num_seeds} for {num_seeds} seeds.")
     return TensorDictReplayBuffer(storage=LazyTensorStorage(num_seeds * capacity, device=device), sampler=sampler,
-                                  batch_size=num_seeds * batch_size)
+                                  batch_size=num_seeds * batch_size, transform=transform)

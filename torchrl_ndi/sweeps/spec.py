@@ -29,6 +29,7 @@ METHOD_SCRIPTS: dict[str, str] = {
 #: The lock-step script of each method that has one (issue 20): K seeds of a cell in one process.
 LOCKSTEP_SCRIPTS: dict[str, str] = {
     "sac": "train_expert_lockstep.py",
+    "ndi": "ndi_sac_lockstep.py",
 }
 
 
@@ -134,7 +135,9 @@ def lockstep_command(runs: list[RunSpec], python: str, group_dir: Path, examples
         raise FileNotFoundError(f"{script} does not exist; pass examples_dir=... (--examples-dir).")
     values = {**first.overrides, **first.settings, "env.name": first.env,
               "lockstep.seeds": [r.seed for r in runs], "seed": first.seed}
-    return [python, str(script), f"hydra.run.dir='{group_dir}'", *(f"{k}={_hydra_value(v)}" for k, v in values.items())]
+    # each seed's folder is the sweep's seed<N> (quoted: braces open a dict in Hydra's override grammar)
+    return [python, str(script), f"hydra.run.dir='{group_dir}'", "lockstep.seed_dir='seed{seed}'",
+            *(f"{k}={_hydra_value(v)}" for k, v in values.items())]
 
 
 def _hydra_value(value: Any) -> str:

@@ -90,6 +90,8 @@ CONFIG_RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
     (r"(^|\.)tau$", _unit_interval, "a number in (0, 1]"),
     (r"(^|\.)[a-z_]*hidden_sizes$", _sizes, "a non-empty list of integers > 0, e.g. [256,256]"),
     (r"^lockstep\.seeds$", _seed_list, "a non-empty list of distinct integers >= 0, e.g. [0,1,2]"),
+    (r"^lockstep\.seed_dir$", lambda v: isinstance(v, str) and "{seed}" in v and "/" not in v,
+     "one folder name holding {seed}, e.g. seed{seed}"),
     (r"^reward\.scale$", _scale, "a number > 0 or 'spread'"),
     (r"^demonstrations\.source$", lambda v: v in DEMONSTRATION_SOURCES, f"one of {', '.join(DEMONSTRATION_SOURCES)}"),
     (r"^demonstrations\.reader$", lambda v: v in [r.value for r in MinariReader],

@@ -65,20 +65,20 @@ class LockstepRunStart:
             folder.release()
 
 
-def start_lockstep_run(config: Mapping[str, Any], *, run_dir: str | os.PathLike,
-                       seed_dir: str = "seed{seed}") -> LockstepRunStart:
+def start_lockstep_run(config: Mapping[str, Any], *, run_dir: str | os.PathLike) -> LockstepRunStart:
     """:func:`~torchrl_ndi.training.start_run` for ``config["lockstep"]["seeds"]`` trained in one process.
 
     Checks the config (one line and exit status 2 on a bad setting), claims the group folder
-    ``run_dir`` under the whole config and, beside it, one folder per seed (``seed_dir``
-    formatted with the seed, relative to ``run_dir``'s parent: where the script's single runs
-    go) under that seed's :func:`seed_config`, with that config in its ``.hydra/config.yaml`` (as
+    ``run_dir`` under the whole config and, beside it, one folder per seed
+    (``config["lockstep"]["seed_dir"]``, default ``"seed{seed}"``, formatted with the seed,
+    relative to ``run_dir``'s parent: where the script's single runs go) under that seed's :func:`seed_config`, with that config in its ``.hydra/config.yaml`` (as
     Hydra writes a single run's), so a seed's logs, evaluations and policies sit where its own
     run's would and read as its (:func:`~torchrl_ndi.training.load_policy`); then sets the threads. Torch's global seed is set per seed where
     each seed's networks are built (:class:`~torchrl_ndi.training.LockstepSACAgent`).
     """
     check_config(config, exit_on_error=True)
     seeds = [int(s) for s in config["lockstep"]["seeds"]]
+    seed_dir = str(config["lockstep"].get("seed_dir", "seed{seed}"))
     env = config["env"]
     max_steps = episode_limit(env["name"], env.get("max_episode_steps"))
     allow_change = bool(config.get("checkpoint", {}).get("allow_config_change", False))

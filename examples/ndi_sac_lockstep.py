@@ -1,0 +1,165 @@
+"""K seeds of Neural Density Imitation (``ndi_sac.py``) trained in lock-step, in one process.
+
+Kim, Jindal, Song, Song, Sui, Ermon, "Imitation with Neural Density Models", NeurIPS 2021.
+
+    python examples/ndi_sac_lockstep.py lockstep.seeds=[0,1,2]                    # PointReach, MADE
+    python examples/ndi_sac_lockstep.py env=hopper density.model=ebm lockstep.seeds=[0,1,2,3,4] threads=2
+
+Each seed is an NDI run of its own -- its demonstrations, phase-1 density, reward (shape,
+absorbing reward, MI marginals from its own policy's transitions), env copy, actor noise,
+replay sampling, temperature, evaluation and model selection -- written to the folder its
+``ndi_sac.py`` run would use (``<model>_seed<N>``). What the seeds share is the computation:
+their SAC networks are stacked along a leading seed dimension and updated in one batched pass.
+The group's folder holds the one checkpoint; re-running the same command resumes all K.
+"""
+from __future__ import annotations
+
+import logging
+
+import hydra
+import torch
+from hydra.core.hydra_config import HydraConfig
+from omegaconf import DictConfig, OmegaConf
+from torchrl.collectors import Collector
+
+from torchrl_ndi.data import interleave_seeds, make_lockstep_replay_buffer, random_policy_transitions
+from torchrl_ndi.envs import make_env, make_lockstep_env
+from torchrl_ndi.experts import expert_demonstrations
+from torchrl_ndi.metrics import diagnose_reward
+from torchrl_ndi.training import (
+    BestPolicyEvaluator,
+    Checkpointer,
+    density_from_config,
+    finish_run,
+    fit_bc,
+    is_due,
+    LockstepSACAgent,
+    make_run_logger,
+    mi_critic_from_config,
+    ndi_reward_from_config,
+    progress_bar,
+    ReplayBufferState,
+    RunRecorder,
+    start_lockstep_run,
+    UpdateSchedule,
+)
+from torchrl_ndi.transforms import PerSeedTransform
+
+log = logging.getLogger("ndi_sac_lockstep")
+OmegaConf.register_new_resolver("join", lambda values: "-".join(str(v) for v in values), replace=True)
+
+
+@hydra.main(config_path="config", config_name="ndi_sac_lockstep", version_base="1.3")
+def main(cfg: DictConfig) -> list[float]:
+    # checked settings; the group's folder and one per seed, each claimed; threads
+    run = start_lockstep_run(OmegaConf.to_container(cfg, resolve=True), run_dir=HydraConfig.get().runtime.output_dir)
+    seeds, device, max_steps, k = run.seeds, run.device, run.max_steps, len(run.seeds)
+    for setting, unsupported in (("expert_replay.fraction", cfg.expert_replay.fraction > 0),
+                                 ("reward.critic=learned", cfg.reward.critic == "learned")):
+        if unsupported:
+            raise SystemExit(f"error: {setting} is not supported in lock-step yet; run its seeds with ndi_sac.py.")
+
+    # ---- Per seed: demonstrations, phase 1 (the density, kept in the seed's folder) and its reward --
+    demos, critics, rewards = [], [], []
+    for seed, folder in zip(seeds, run.seed_dirs):
+        torch.manual_seed(seed)  # as a single run seeds torch first
+        seed_demos = expert_demonstrations(cfg.env.name, seed=seed, **cfg.demonstrations).to(device)
+        density = density_from_config(cfg.density, seed_demos, path=folder / "density.pt", seed=seed,
+                                      progress=cfg.progress, device=device)
+        critic = mi_critic_from_config(cfg.reward, seed_demos, device=device)
+        random_pairs = random_policy_transitions(make_env(cfg.env.name, device=device), max_steps=max_steps, seed=seed)
+        reward, shape = ndi_reward_from_config(cfg.reward, density, critic, seed_demos, gamma=cfg.sac.gamma,
+                                               random_transitions=random_pairs, seed=seed)
+        log.info("seed %d density reward: %s", seed, shape)
+        if cfg.reward.diagnose and not (folder / "reward_diagnostic.md").exists():  # once per seed's folder
+            diagnostic = diagnose_reward(reward[0].reward, seed_demos, make_env(cfg.env.name, device=device, seed=seed),
+                                         floor=shape.floor, absorbing=shape.absorbing if cfg.reward.absorbing_states
+                                         else None, random_transitions=random_pairs, seed=seed,
+                                         mi_reward=reward[1].reward if cfg.reward.lambda_f > 0 else None)
+            diagnostic.write(folder / "reward_diagnostic.md")
+            log.info("seed %d reward diagnostic: %s", seed, "passed" if diagnostic.passed else "FAILED")
+        demos.append(seed_demos)
+        critics.append(critic)
+        rewards.append(reward)
+
+    # ---- K stacked SAC agents, optionally BC-pretrained seed by seed (Table 8) --------------------
+    agent = LockstepSACAgent.from_config(make_env(cfg.env.name, device=device), cfg.sac, seeds=seeds, device=device)
+    checkpointer = Checkpointer(run.dir / "checkpoint.pt")
+    if cfg.bc_pretrain.epochs > 0 and not (cfg.checkpoint.resume and checkpointer.exists()):
+        for index, (seed, seed_agent) in enumerate(zip(seeds, agent.seed_agents)):
+            fit_bc(seed_agent.actor, demos[index], epochs=cfg.bc_pretrain.epochs, lr=cfg.bc_pretrain.lr,
+                   patience=None, seed=seed, progress=cfg.progress)
+            agent.loss.copy_seed_from(index, seed_agent.loss)
+
+    # ---- One replay buffer, each seed's rows scored by its own NDI reward at sample time ----------
+    replay_buffer = make_lockstep_replay_buffer(num_seeds=k, capacity=cfg.sac.buffer_size,
+                                                batch_size=cfg.sac.batch_size, generators=agent.sampling_generators,
+                                                device=device, transform=PerSeedTransform(rewards))
+
+    # ---- Per seed: evaluation with the paper's model selection; one checkpoint for the group ------
+    evaluators = [BestPolicyEvaluator(make_env(cfg.env.name, device=device, seed=seed + 10_000), seed_agent.actor,
+                                      episodes=cfg.eval.episodes, max_steps=max_steps, path=folder / "best_policy.pt",
+                                      select_by="imitation", imitation_reward=reward)
+                  for seed, seed_agent, folder, reward in zip(seeds, agent.seed_agents, run.seed_dirs, rewards)]
+    stateful = {"agent": agent, "replay_buffer": ReplayBufferState(replay_buffer, directory=run.dir / "replay_buffer"),
+                "sampler": replay_buffer.sampler, **agent.updater.optimizers(),
+                **{f"critic_seed{seed}": critic for seed, critic in zip(seeds, critics)},
+                **{f"evaluator_seed{seed}": evaluator for seed, evaluator in zip(seeds, evaluators)}}
+    frames = 0  # per seed
+    if cfg.checkpoint.resume and checkpointer.exists():
+        frames = int(checkpointer.restore(stateful)["frames"])
+        log.info("resumed %d seeds from %s at %d frames each", k, checkpointer.path, frames)
+    train_env = make_lockstep_env(cfg.env.name, seeds=[seed + frames for seed in seeds], device=device)
+    loggers = [make_run_logger(cfg.logger.backend, folder, config, resume_step=frames or None)
+               for folder, config in zip(run.seed_dirs, run.seed_configs)]
+
+    total = cfg.sac.total_frames
+    n = cfg.sac.frames_per_batch
+    collector = Collector(train_env, agent.policy, frames_per_batch=k * n, total_frames=k * (total - frames),
+                          device=device, auto_register_policy_transforms=False) if frames < total else []
+    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
+    bar = progress_bar(total=total, initial=frames, desc=f"NDI-SAC x{k}", disable=not cfg.progress)
+    recorders = [RunRecorder(evaluator=evaluator, logger=logger, checkpointer=None, stateful={},
+                             eval_interval=cfg.eval.interval, checkpoint_interval=cfg.checkpoint.interval,
+                             total_frames=total, frames=frames)
+                 for evaluator, logger in zip(evaluators, loggers)]
+
+    # ---- Phase 2: SAC on each seed's NDI reward, K seeds per step ----------------------------------
+    # the warm-up: uniform actions per seed, or a BC-pretrained actor's own
+    random_warmup = cfg.bc_pretrain.epochs == 0
+    agent.policy.uniform = random_warmup and frames < cfg.sac.init_random_frames
+    for data in collector:  # [K, n]: seed k's transitions in row k
+        replay_buffer.extend(interleave_seeds(data, k))
+        frames += data.shape[1]
+        bar.update(data.shape[1])
+        metrics = {}
+        for _ in range(schedule.updates(frames=frames, new_frames=data.shape[1])):
+            batch = replay_buffer.sample().reshape(k, -1)  # each seed's NDI reward is computed here
+            metrics = agent.updater.step(batch)  # every entry of shape [K]
+        if metrics:  # the last update's batch, not one mean per update
+            metrics["ndi_reward"] = batch["next", "reward"].reshape(k, -1).mean(1)
+        agent.policy.uniform = random_warmup and frames < cfg.sac.init_random_frames
+        evaluating = is_due(frames, cfg.eval.interval, data.shape[1], total)
+        for index, recorder in enumerate(recorders):
+            if evaluating:
+                agent.sync_seed(index)  # the seed's own actor now holds its trained parameters
+            seed_metrics = {f"train/{name}": value[index] for name, value in metrics.items()}
+            if cfg.reward.critic == "adaptive" and critics[index].bound is not None:
+                seed_metrics["train/mi_estimate"] = critics[index].bound
+            recorder.record(frames, data.shape[1], seed_metrics)
+        if is_due(frames, cfg.checkpoint.interval, data.shape[1], total):
+            checkpointer.save(stateful, frames=frames)
+    bar.close()
+    if collector:
+        collector.shutdown()
+    finals = []
+    for index, (seed_agent, folder) in enumerate(zip(agent.seed_agents, run.seed_dirs)):
+        agent.sync_seed(index)
+        finals.append(finish_run(evaluators[index].env, seed_agent.actor, env_id=cfg.env.name, run_dir=folder,
+                                 frames=frames, episodes=cfg.eval.episodes, max_steps=max_steps)["eval_return"])
+    run.release()
+    return finals
+
+
+if __name__ == "__main__":
+    main()
