@@ -7,11 +7,14 @@ Every arrangement trains seeds ``0 .. K-1`` with the same settings (256 x 256 ne
 timed) and is timed over the next ``--steps`` env steps *per seed*; its row is the aggregate,
 env steps of all its seeds per second. Arrangements:
 
-* ``lockstep-K<k>-t<threads>``: ``examples/train_expert_lockstep.py``'s loop (issue 20): ``k``
-  seeds stacked in one process with ``threads`` torch threads;
-* ``ours-x2-t1``: two single runs of the default SAC loop side by side, one thread each (the
-  ``sac-default`` row of ``sac_throughput.py``); ``ours-x1-t2``: one such run with two threads;
-* ``sb3-x2-t1``, ``sb3-x1-t2``: the same two arrangements of Stable-Baselines3's SAC.
+* ``lockstep-K<k>-t<threads>``: the loop of ``examples/ndi_sac_lockstep.py`` (``--loop ndi``,
+  the default: each seed's own NDI reward) or ``examples/train_expert_lockstep.py``
+  (``--loop sac``), issue 20: ``k`` seeds stacked in one process with ``threads`` torch threads;
+* ``ours-x2-t1``: two single runs of the same default loop side by side, one thread each (the
+  ``ndi-default`` or ``sac-default`` row of ``sac_throughput.py``); ``ours-x1-t2``: one such
+  run with two threads;
+* ``sb3-x2-t1``, ``sb3-x1-t2``: the same two arrangements of Stable-Baselines3's SAC (on the env
+  reward: SB3 has no NDI; as in ``sac_throughput.py``).
 
 Arrangements run one at a time, in an order rotated between repeats (interleaved); the report
 gives the median aggregate and, per repeat, the ratio to the best SB3 arrangement of that repeat.
@@ -47,8 +50,15 @@ def _worker_lockstep(args) -> float:
     seeds = list(range(args.seeds))
     k = len(seeds)
     agent = LockstepSACAgent.from_config(make_env(args.env), sac, seeds=seeds)
+    transform = None
+    if args.loop == "ndi":  # each seed's own NDI reward, as in ndi_sac_lockstep.py
+        from sac_throughput import benchmark_ndi_reward
+
+        from torchrl_ndi.transforms import PerSeedTransform
+
+        transform = PerSeedTransform([benchmark_ndi_reward(make_env(args.env, seed=seed)) for seed in seeds])
     rb = make_lockstep_replay_buffer(num_seeds=k, capacity=args.warmup + args.steps, batch_size=256,
-                                     generators=agent.sampling_generators)
+                                     generators=agent.sampling_generators, transform=transform)
     total = args.warmup + args.steps
     collector = Collector(make_lockstep_env(args.env, seeds=seeds), agent.policy,
                           frames_per_batch=k * args.frames_per_batch, total_frames=k * total,
@@ -77,7 +87,7 @@ def _worker(args) -> float:
                              frames_per_batch=args.frames_per_batch)
     if args.worker == "sb3":
         return sac_throughput._worker_sb3(one)
-    return sac_throughput._worker_torchrl(one, "sac-default")
+    return sac_throughput._worker_torchrl(one, "ndi-default" if args.loop == "ndi" else "sac-default")
 
 
 def _arrangements(lockstep_seeds: list[int], lockstep_threads: list[int]) -> dict[str, tuple[str, int, int, int]]:
@@ -95,7 +105,7 @@ def _measure(args, worker: str, processes: int, seeds: int, threads: int) -> flo
         cmd = [sys.executable, __file__, "--worker", worker, "--env", args.env, "--steps", str(args.steps),
                "--warmup", str(args.warmup), "--frames-per-batch", str(args.frames_per_batch),
                "--threads", str(threads), "--seeds", str(seeds), "--seed", str(p),
-               "--matmul-dtype", args.matmul_dtype]
+               "--matmul-dtype", args.matmul_dtype, "--loop", args.loop]
         procs.append(subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT))
     total = 0.0
     for proc in procs:
@@ -115,6 +125,8 @@ def main() -> None:
     p.add_argument("--frames-per-batch", type=int, default=50, help="collector frames per seed between updates")
     p.add_argument("--lockstep-seeds", default="3,5,8")
     p.add_argument("--lockstep-threads", default="2")
+    p.add_argument("--loop", choices=["ndi", "sac"], default="ndi",
+                   help="ndi: the default NDI loop (each seed's own reward); sac: plain SAC on the env reward")
     p.add_argument("--matmul-dtype", default="float32", help="the lock-step rows' matmul dtype (float32, bfloat16)")
     p.add_argument("--arrangements", default="", help="comma-separated subset of the rows (default: all)")
     p.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "lockstep_throughput"))
@@ -148,8 +160,10 @@ def main() -> None:
     lines = [
         *header,
         f"- {args.steps} timed env steps per seed after {args.warmup} uniform-random ones, one update per env step "
-        f"per seed, batch 256, 256 x 256 networks, plain SAC on the env reward (default settings; lock-step rows "
-        f"with {args.matmul_dtype} matmuls); collectors of {args.frames_per_batch} frames per seed; "
+        f"per seed, batch 256, 256 x 256 networks, "
+        + ("the default NDI loop (MADE reward cached at write time, MI term at sample time; SB3: SAC on the env "
+           "reward)" if args.loop == "ndi" else "plain SAC on the env reward")
+        + f" (default settings; lock-step rows with {args.matmul_dtype} matmuls); collectors of {args.frames_per_batch} frames per seed; "
         f"{args.repeats} interleaved repeats",
         "- aggregate: env steps of all the arrangement's seeds per second (processes side by side: their sum)",
         "",

@@ -70,6 +70,24 @@ def _worker_sb3(args) -> float:
     return args.steps / (time.perf_counter() - clock.start)
 
 
+def benchmark_ndi_reward(env, *, cache: bool = True):
+    """The NDI reward transform of the throughput rows: MADE and the fixed MI critic, fitted briefly on
+    a random policy's pairs (the reward's cost does not depend on how well q fits)."""
+    from torchrl_ndi.density import MADE
+    from torchrl_ndi.objectives import DensityNLLLoss
+    from torchrl_ndi.training import fit_density
+    from torchrl_ndi.transforms import GaussianKernelCritic, density_reward_floor, ndi_reward
+
+    demos = env.rollout(1000, break_when_any_done=False).reshape(-1)
+    obs_dim, act_dim = demos["observation"].shape[-1], demos["action"].shape[-1]
+    density = MADE(obs_dim, act_dim)
+    fit_density(DensityNLLLoss(density), demos, epochs=1, progress=False)
+    critic = GaussianKernelCritic(obs_dim)
+    critic.fit_standardization(demos["observation"])
+    return ndi_reward(density, critic, lambda_f=0.005, cache_density_reward=cache,
+                      reward_floor=density_reward_floor(density, demos, margin=20.0))
+
+
 def build_torchrl_loop(args, variant: str):
     """The pieces of one TorchRL variant's loop on ``args.env``: ``(collector, replay buffer, SACUpdater, schedule)``.
 
@@ -79,28 +97,15 @@ def build_torchrl_loop(args, variant: str):
     from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
     from torchrl_ndi.agents import make_sac_actor, make_sac_loss, make_sac_qvalue
-    from torchrl_ndi.density import MADE
     from torchrl_ndi.envs import make_env
-    from torchrl_ndi.objectives import DensityNLLLoss
-    from torchrl_ndi.training import SACUpdater, UpdateSchedule, fit_density, make_collector
-    from torchrl_ndi.transforms import GaussianKernelCritic, density_reward_floor, ndi_reward
+    from torchrl_ndi.training import SACUpdater, UpdateSchedule, make_collector
 
     implementation, matmul_dtype, layout, lean_policy, with_ndi, cache = VARIANTS[variant]
     torch.set_num_threads(args.threads)
     torch.manual_seed(args.seed)
     env = make_env(args.env, seed=args.seed)
     obs_spec, act_spec = env.observation_spec["observation"], env.action_spec
-    transform = None
-    if with_ndi:
-        # the reward's cost does not depend on how well q fits: a short fit on random pairs
-        demos = env.rollout(1000, break_when_any_done=False).reshape(-1)
-        obs_dim, act_dim = obs_spec.shape[-1], act_spec.shape[-1]
-        density = MADE(obs_dim, act_dim)
-        fit_density(DensityNLLLoss(density), demos, epochs=1, progress=False)
-        critic = GaussianKernelCritic(obs_dim)
-        critic.fit_standardization(demos["observation"])
-        transform = ndi_reward(density, critic, lambda_f=0.005, cache_density_reward=cache,
-                               reward_floor=density_reward_floor(density, demos, margin=20.0))
+    transform = benchmark_ndi_reward(env, cache=cache) if with_ndi else None
     actor = make_sac_actor(obs_spec, act_spec)
     loss, target = make_sac_loss(actor, make_sac_qvalue(obs_spec, act_spec), action_spec=act_spec,
                                  implementation=implementation, matmul_dtype=matmul_dtype)
