@@ -52,7 +52,8 @@ OmegaConf.register_new_resolver("join", lambda values: "-".join(str(v) for v in 
 @hydra.main(config_path="config", config_name="ndi_sac_lockstep", version_base="1.3")
 def main(cfg: DictConfig) -> list[float]:
     # checked settings; the group's folder and one per seed, each claimed; threads
-    run = start_lockstep_run(OmegaConf.to_container(cfg, resolve=True), run_dir=HydraConfig.get().runtime.output_dir)
+    run = start_lockstep_run(OmegaConf.to_container(cfg, resolve=True), run_dir=HydraConfig.get().runtime.output_dir,
+                             job_name="ndi_sac", overrides=HydraConfig.get().overrides.task)  # seeds read as ndi_sac.py runs
     seeds, device, max_steps, k = run.seeds, run.device, run.max_steps, len(run.seeds)
     for setting, unsupported in (("expert_replay.fraction", cfg.expert_replay.fraction > 0),
                                  ("reward.critic=learned", cfg.reward.critic == "learned")):

@@ -40,7 +40,8 @@ OmegaConf.register_new_resolver("join", lambda values: "-".join(str(v) for v in 
 @hydra.main(config_path="config", config_name="train_expert_lockstep", version_base="1.3")
 def main(cfg: DictConfig) -> list[float]:
     # checked settings; the group's folder and one per seed, each claimed; threads
-    run = start_lockstep_run(OmegaConf.to_container(cfg, resolve=True), run_dir=HydraConfig.get().runtime.output_dir)
+    run = start_lockstep_run(OmegaConf.to_container(cfg, resolve=True), run_dir=HydraConfig.get().runtime.output_dir,
+                             job_name="train_expert", overrides=HydraConfig.get().overrides.task)  # seeds read as train_expert.py runs
     seeds, device, max_steps, k = run.seeds, run.device, run.max_steps, len(run.seeds)
     if cfg.checkpoint.start_from:
         raise SystemExit("error: checkpoint.start_from is for single runs (train_expert.py); lock-step runs "

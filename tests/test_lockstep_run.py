@@ -10,6 +10,7 @@ import pytest
 import torch
 
 from torchrl_ndi.envs import POINT_REACH_ID
+from torchrl_ndi.sweeps.report import collect_runs
 from torchrl_ndi.training import load_policy
 
 from conftest import assert_beats_random, point_reach_random_returns
@@ -56,6 +57,10 @@ def test_each_seed_gets_its_own_run_folder_and_the_group_resumes(tmp_path):
         actor, record, env_id = load_policy(folder)
         assert env_id == POINT_REACH_ID and record["frames"] in (300, 600, 900)
     assert finals[0] != finals[1]  # two seeds, two different policies
+    # a sweep report of the log folder reads the seeds as two train_expert.py runs
+    records = collect_runs(tmp_path)
+    assert sorted((r.spec.method, r.spec.seed, r.status) for r in records) == [("sac", 3, "done"), ("sac", 8, "done")]
+    assert all(r.steps == [300, 600, 900] for r in records)
 
 
 def test_bad_lockstep_seeds_end_with_one_line(tmp_path):

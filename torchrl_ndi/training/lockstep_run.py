@@ -3,9 +3,10 @@ from __future__ import annotations
 
 import copy
 import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import torch
 from omegaconf import OmegaConf
@@ -65,7 +66,8 @@ class LockstepRunStart:
             folder.release()
 
 
-def start_lockstep_run(config: Mapping[str, Any], *, run_dir: str | os.PathLike) -> LockstepRunStart:
+def start_lockstep_run(config: Mapping[str, Any], *, run_dir: str | os.PathLike, job_name: str | None = None,
+                       overrides: Sequence[str] = ()) -> LockstepRunStart:
     """:func:`~torchrl_ndi.training.start_run` for ``config["lockstep"]["seeds"]`` trained in one process.
 
     Checks the config (one line and exit status 2 on a bad setting), claims the group folder
@@ -92,6 +94,12 @@ def start_lockstep_run(config: Mapping[str, Any], *, run_dir: str | os.PathLike)
             seed_folders.append(RunFolder.claim(path, cfg, allow_config_change=allow_change))
             # the resolved config where Hydra leaves a single run's, for load_policy and the sweep reports
             atomic_write_text(OmegaConf.to_yaml(OmegaConf.create(cfg)), path / ".hydra" / "config.yaml")
+            if job_name is not None:
+                kept = [o for o in overrides if not o.lstrip("+~").startswith(("lockstep.", "seed=", "hydra."))]
+                atomic_write_text(OmegaConf.to_yaml(OmegaConf.create({"hydra": {"job": {"name": job_name}}})),
+                                  path / ".hydra" / "hydra.yaml")
+                atomic_write_text(OmegaConf.to_yaml(OmegaConf.create([*kept, f"seed={seed}"])),
+                                  path / ".hydra" / "overrides.yaml")
             seed_dirs.append(path)
             seed_configs.append(cfg)
     except BaseException:
