@@ -20,26 +20,23 @@ import hydra
 import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
-from torchrl.collectors import Collector
 
 from torchrl_ndi.data import interleave_seeds, make_lockstep_replay_buffer, random_policy_transitions
-from torchrl_ndi.envs import make_env, make_lockstep_env
+from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.metrics import diagnose_reward
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
     Checkpointer,
     density_from_config,
-    finish_run,
     fit_bc,
-    is_due,
+    LockstepRecorder,
     LockstepSACAgent,
-    make_run_logger,
+    make_lockstep_collector,
     mi_critic_from_config,
     ndi_reward_from_config,
     progress_bar,
     ReplayBufferState,
-    RunRecorder,
     start_lockstep_run,
     UpdateSchedule,
 )
@@ -110,20 +107,15 @@ def main(cfg: DictConfig) -> list[float]:
     if cfg.checkpoint.resume and checkpointer.exists():
         frames = int(checkpointer.restore(stateful)["frames"])
         log.info("resumed %d seeds from %s at %d frames each", k, checkpointer.path, frames)
-    train_env = make_lockstep_env(cfg.env.name, seeds=[seed + frames for seed in seeds], device=device)
-    loggers = [make_run_logger(cfg.logger.backend, folder, config, resume_step=frames or None)
-               for folder, config in zip(run.seed_dirs, run.seed_configs)]
 
     total = cfg.sac.total_frames
-    n = cfg.sac.frames_per_batch
-    collector = Collector(train_env, agent.policy, frames_per_batch=k * n, total_frames=k * (total - frames),
-                          device=device, auto_register_policy_transforms=False) if frames < total else []
+    collector = make_lockstep_collector(cfg.env.name, agent.policy, seeds=seeds, frames_done=frames, total_frames=total,
+                                        frames_per_batch=cfg.sac.frames_per_batch, device=device)
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
     bar = progress_bar(total=total, initial=frames, desc=f"NDI-SAC x{k}", disable=not cfg.progress)
-    recorders = [RunRecorder(evaluator=evaluator, logger=logger, checkpointer=None, stateful={},
-                             eval_interval=cfg.eval.interval, checkpoint_interval=cfg.checkpoint.interval,
-                             total_frames=total, frames=frames)
-                 for evaluator, logger in zip(evaluators, loggers)]
+    recorder = LockstepRecorder(agent=agent, run=run, evaluators=evaluators, logger_backend=cfg.logger.backend,
+                                checkpointer=checkpointer, stateful=stateful, eval_interval=cfg.eval.interval,
+                                checkpoint_interval=cfg.checkpoint.interval, total_frames=total, frames=frames)
 
     # ---- Phase 2: SAC on each seed's NDI reward, K seeds per step ----------------------------------
     # the warm-up: uniform actions per seed, or a BC-pretrained actor's own
@@ -140,26 +132,15 @@ def main(cfg: DictConfig) -> list[float]:
         if metrics:  # the last update's batch, not one mean per update
             metrics["ndi_reward"] = batch["next", "reward"].reshape(k, -1).mean(1)
         agent.policy.uniform = random_warmup and frames < cfg.sac.init_random_frames
-        evaluating = is_due(frames, cfg.eval.interval, data.shape[1], total)
-        for index, recorder in enumerate(recorders):
-            if evaluating:
-                agent.sync_seed(index)  # the seed's own actor now holds its trained parameters
-            seed_metrics = {f"train/{name}": value[index] for name, value in metrics.items()}
-            if cfg.reward.critic == "adaptive" and critics[index].bound is not None:
-                seed_metrics["train/mi_estimate"] = critics[index].bound
-            recorder.record(frames, data.shape[1], seed_metrics)
-        if is_due(frames, cfg.checkpoint.interval, data.shape[1], total):
-            checkpointer.save(stateful, frames=frames)
+        bounds = [{"train/mi_estimate": c.bound} if cfg.reward.critic == "adaptive" and c.bound is not None else {}
+                  for c in critics]  # NWJ bound of each seed's recent transitions
+        recorder.record(frames, data.shape[1], metrics, bounds)  # each seed evaluated and logged when due
     bar.close()
     if collector:
         collector.shutdown()
-    finals = []
-    for index, (seed_agent, folder) in enumerate(zip(agent.seed_agents, run.seed_dirs)):
-        agent.sync_seed(index)
-        finals.append(finish_run(evaluators[index].env, seed_agent.actor, env_id=cfg.env.name, run_dir=folder,
-                                 frames=frames, episodes=cfg.eval.episodes, max_steps=max_steps)["eval_return"])
+    finals = recorder.finish(env_id=cfg.env.name, frames=frames, episodes=cfg.eval.episodes, max_steps=max_steps)
     run.release()
-    return finals
+    return [final["eval_return"] for final in finals]
 
 
 if __name__ == "__main__":

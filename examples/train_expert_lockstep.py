@@ -15,20 +15,17 @@ import logging
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
-from torchrl.collectors import Collector
 
 from torchrl_ndi.data import interleave_seeds, make_lockstep_replay_buffer
-from torchrl_ndi.envs import make_env, make_lockstep_env
+from torchrl_ndi.envs import make_env
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
     Checkpointer,
-    finish_run,
-    is_due,
+    LockstepRecorder,
     LockstepSACAgent,
-    make_run_logger,
+    make_lockstep_collector,
     progress_bar,
     ReplayBufferState,
-    RunRecorder,
     start_lockstep_run,
     UpdateSchedule,
 )
@@ -69,21 +66,15 @@ def main(cfg: DictConfig) -> list[float]:
     if cfg.checkpoint.resume and checkpointer.exists():
         frames = int(checkpointer.restore(stateful)["frames"])
         log.info("resumed %d seeds from %s at %d frames each", k, checkpointer.path, frames)
-    # each copy seeded as a single run of its seed (reseeded with seed + frames on resuming, as single runs are)
-    train_env = make_lockstep_env(cfg.env.name, seeds=[seed + frames for seed in seeds], device=device)
-    loggers = [make_run_logger(cfg.logger.backend, folder, config, resume_step=frames or None)
-               for folder, config in zip(run.seed_dirs, run.seed_configs)]
 
     total = cfg.sac.total_frames
-    n = cfg.sac.frames_per_batch
-    collector = Collector(train_env, agent.policy, frames_per_batch=k * n, total_frames=k * (total - frames),
-                          device=device, auto_register_policy_transforms=False) if frames < total else []
+    collector = make_lockstep_collector(cfg.env.name, agent.policy, seeds=seeds, frames_done=frames, total_frames=total,
+                                        frames_per_batch=cfg.sac.frames_per_batch, device=device)
     schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
     bar = progress_bar(total=total, initial=frames, desc=f"SAC {cfg.env.name} x{k}", disable=not cfg.progress)
-    recorders = [RunRecorder(evaluator=evaluator, logger=logger, checkpointer=None, stateful={},
-                             eval_interval=cfg.eval.interval, checkpoint_interval=cfg.checkpoint.interval,
-                             total_frames=total, frames=frames)
-                 for evaluator, logger in zip(evaluators, loggers)]
+    recorder = LockstepRecorder(agent=agent, run=run, evaluators=evaluators, logger_backend=cfg.logger.backend,
+                                checkpointer=checkpointer, stateful=stateful, eval_interval=cfg.eval.interval,
+                                checkpoint_interval=cfg.checkpoint.interval, total_frames=total, frames=frames)
 
     # ---- SAC on the env reward, K seeds per step ----------------------------------------------
     agent.policy.uniform = frames < cfg.sac.init_random_frames  # SAC's warm-up: uniform actions per seed
@@ -95,20 +86,11 @@ def main(cfg: DictConfig) -> list[float]:
         for _ in range(schedule.updates(frames=frames, new_frames=data.shape[1])):
             metrics = agent.updater.step(replay_buffer.sample().reshape(k, -1))  # every entry of shape [K]
         agent.policy.uniform = frames < cfg.sac.init_random_frames
-        evaluating = is_due(frames, cfg.eval.interval, data.shape[1], total)
-        for index, recorder in enumerate(recorders):
-            if evaluating:
-                agent.sync_seed(index)  # the seed's own actor now holds its trained parameters
-            recorder.record(frames, data.shape[1], {f"train/{name}": value[index] for name, value in metrics.items()})
-        if is_due(frames, cfg.checkpoint.interval, data.shape[1], total):
-            checkpointer.save(stateful, frames=frames)
+        recorder.record(frames, data.shape[1], metrics)  # each seed evaluated and logged when due; a checkpoint
     bar.close()
     if collector:
         collector.shutdown()
-    for index, (seed_agent, folder) in enumerate(zip(agent.seed_agents, run.seed_dirs)):
-        agent.sync_seed(index)
-        finish_run(evaluators[index].env, seed_agent.actor, env_id=cfg.env.name, run_dir=folder, frames=frames,
-                   episodes=cfg.eval.episodes, max_steps=max_steps)
+    recorder.finish(env_id=cfg.env.name, frames=frames, episodes=cfg.eval.episodes, max_steps=max_steps)
     run.release()
     return [evaluator.best for evaluator in evaluators]
 

@@ -11,10 +11,11 @@ from torchrl.record.loggers import Logger, get_logger
 
 from torchrl_ndi.nn.tanh_normal_sampler import TanhNormalSampler
 from torchrl_ndi.atomic_io import atomic_write_text
+from torchrl_ndi.envs import make_lockstep_env
 from torchrl_ndi.training.checkpoint import Checkpointer
 from torchrl_ndi.training.run_folder import flatten_config
 
-__all__ = ["resume_frames", "make_run_logger", "make_collector", "cut_csv_logs"]
+__all__ = ["resume_frames", "make_run_logger", "make_collector", "make_lockstep_collector", "cut_csv_logs"]
 
 log = logging.getLogger(__name__)
 
@@ -129,3 +130,21 @@ def make_collector(
         init_random_frames=max(0, init_random_frames - frames_done) if random_warmup else 0, device=device,
         auto_register_policy_transforms=False,
     )
+
+
+def make_lockstep_collector(env_id: str, policy, *, seeds: list[int], frames_done: int, total_frames: int,
+                            frames_per_batch: int, device: torch.device | str | None) -> Collector | list:
+    """:func:`make_collector` for a lock-step run: ``K`` seeded copies of ``env_id``, ``frames_per_batch`` per seed.
+
+    Copy ``k`` is seeded ``seeds[k] + frames_done`` (a resumed run reseeds as single runs do,
+    :func:`resume_frames`); batches come as ``[K, frames_per_batch]``, seed ``k``'s in row ``k``.
+    ``policy`` is a :class:`~torchrl_ndi.agents.LockstepActor`, which draws the warm-up's uniform
+    actions itself (per seed), so the collector has no random frames of its own. Counts are per
+    seed; an empty list when nothing remains.
+    """
+    if frames_done >= total_frames:
+        return []
+    k = len(seeds)
+    env = make_lockstep_env(env_id, seeds=[seed + frames_done for seed in seeds], device=device)
+    return Collector(env, policy, frames_per_batch=k * frames_per_batch, total_frames=k * (total_frames - frames_done),
+                     device=device, auto_register_policy_transforms=False)
