@@ -14,34 +14,28 @@ from __future__ import annotations
 import logging
 
 import hydra
-import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.envs import Compose
 
-from torchrl_ndi.agents import StateActionMLP
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.envs import make_env
-from torchrl_ndi.objectives import REDPredictorLoss
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
     Checkpointer,
     finish_run,
     fit_bc,
-    fit_loss_module,
     make_collector,
     make_run_logger,
     progress_bar,
     ReplayBufferState,
     resume_frames,
     RunRecorder,
+    red_reward_from_config,
     SACAgent,
-    split_data,
     start_run,
     UpdateSchedule,
 )
-from torchrl_ndi.transforms import AbsorbingStateReward, SupportReward, median_sigma
 
 log = logging.getLogger("red_sac")
 
@@ -54,29 +48,11 @@ def main(cfg: DictConfig) -> float:
 
     # ---- Expert demonstrations, sub-sampled by seed as in the paper's protocol -------------
     demos = expert_demonstrations(cfg.env.name, seed=cfg.seed, **cfg.demonstrations).to(device)
-    obs_dim, act_dim = demos["observation"].shape[-1], demos["action"].shape[-1]
 
     # ---- Phase 1: fit the predictor to the frozen random target on expert pairs ------------
-    hidden = tuple(cfg.red.hidden_sizes)
-    target = StateActionMLP(obs_dim, act_dim, out_features=cfg.red.embedding_dim, hidden_sizes=hidden).to(device)
-    predictor = StateActionMLP(obs_dim, act_dim, out_features=cfg.red.embedding_dim, hidden_sizes=hidden).to(device)
-    for net in (target, predictor):
-        net.fit_standardization(demos["observation"], demos["action"])
-    red_loss = REDPredictorLoss(predictor, target)
-    pairs = demos.select("observation", "action")
-    train, val = split_data(pairs, cfg.red.validation_fraction, torch.Generator().manual_seed(cfg.seed))
-    fit_loss_module(red_loss, train, val, parameters=predictor.parameters(), state_module=predictor,
-                    epochs=cfg.red.epochs, batch_size=cfg.red.batch_size, lr=cfg.red.lr, seed=cfg.seed,
-                    progress=cfg.progress, desc="fit RED predictor")
-
-    # ---- The RED reward exp(-sigma ||f_hat - f||^2) (in place of NDI's density reward) ----------
-    sigma = cfg.red.sigma or median_sigma(predictor, target, demos["observation"], demos["action"])
-    support = SupportReward(predictor, target, sigma=sigma)
-    parts = [support]
-    if cfg.red.absorbing_states:
-        parts.append(AbsorbingStateReward(support.min_reward, gamma=cfg.sac.gamma))
-    reward_transform = Compose(*parts)
-    log.info("RED sigma %.4g", sigma)
+    # ---- and the RED reward exp(-sigma ||f_hat - f||^2) (in place of NDI's density reward) ----------
+    reward_transform, predictor = red_reward_from_config(cfg.red, demos, gamma=cfg.sac.gamma, seed=cfg.seed,
+                                                         progress=cfg.progress, device=device)
 
     # ---- Environments, SAC agent and its loss ------------------------------------------------
     train_env = make_env(cfg.env.name, device=device, seed=cfg.seed)

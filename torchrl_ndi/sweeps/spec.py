@@ -30,6 +30,7 @@ METHOD_SCRIPTS: dict[str, str] = {
 LOCKSTEP_SCRIPTS: dict[str, str] = {
     "sac": "train_expert_lockstep.py",
     "ndi": "ndi_sac_lockstep.py",
+    "red": "red_sac_lockstep.py",
 }
 
 
