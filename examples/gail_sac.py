@@ -13,21 +13,18 @@ from __future__ import annotations
 import logging
 
 import hydra
-import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
-from torchrl.envs import Compose
 
-from torchrl_ndi.agents import StateActionMLP
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
-from torchrl_ndi.objectives import GAILDiscriminatorLoss
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
     Checkpointer,
     finish_run,
     fit_bc,
+    GAILDiscriminator,
     make_collector,
     make_run_logger,
     progress_bar,
@@ -39,7 +36,6 @@ from torchrl_ndi.training import (
     start_run,
     UpdateSchedule,
 )
-from torchrl_ndi.transforms import AbsorbingStateReward, DiscriminatorReward
 
 log = logging.getLogger("gail_sac")
 
@@ -52,21 +48,13 @@ def main(cfg: DictConfig) -> float:
 
     # ---- Expert demonstrations, in a buffer the discriminator samples from ------------------
     demos = expert_demonstrations(cfg.env.name, seed=cfg.seed, **cfg.demonstrations).to(device)
-    obs_dim, act_dim = demos["observation"].shape[-1], demos["action"].shape[-1]
     expert_buffer = TensorDictReplayBuffer(storage=LazyTensorStorage(demos.shape[0], device=device),
                                            batch_size=cfg.sac.batch_size)
     expert_buffer.extend(demos.select("observation", "action"))
 
-    # ---- The discriminator and its reward (in place of NDI's density reward) ---------------
-    discriminator = StateActionMLP(obs_dim, act_dim, hidden_sizes=tuple(cfg.discriminator.hidden_sizes)).to(device)
-    discriminator.fit_standardization(demos["observation"], demos["action"])
-    disc_loss = GAILDiscriminatorLoss(discriminator, gradient_penalty=cfg.discriminator.gradient_penalty)
-    disc_opt = torch.optim.Adam(discriminator.parameters(), lr=cfg.discriminator.lr)
-    disc_reward = DiscriminatorReward(discriminator, form=cfg.discriminator.reward_form)
-    parts = [disc_reward]
-    if cfg.discriminator.absorbing_states:
-        parts.append(AbsorbingStateReward(disc_reward.min_reward, gamma=cfg.sac.gamma))
-    reward_transform = Compose(*parts)
+    # ---- The discriminator, its optimiser and its reward (in place of NDI's density reward) ------
+    gail = GAILDiscriminator.from_config(cfg.discriminator, demos, gamma=cfg.sac.gamma, device=device)
+    disc_reward, reward_transform = gail.reward, gail.transform
 
     # ---- Environments, SAC agent and its loss (as in ndi_sac.py) -----------------------------
     train_env = make_env(cfg.env.name, device=device, seed=cfg.seed)
@@ -85,8 +73,8 @@ def main(cfg: DictConfig) -> float:
     stopper = SaturationStopper(window=cfg.discriminator.saturation_window,
                                 tolerance=cfg.discriminator.saturation_tolerance)
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
-    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer, directory=run_dir / "replay_buffer"), "discriminator": discriminator,
-                "disc_opt": disc_opt, "evaluator": evaluator, "stopper": stopper, **sac.optimizers()}
+    stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer, directory=run_dir / "replay_buffer"), "discriminator": gail.network,
+                "disc_opt": gail.optimizer, "evaluator": evaluator, "stopper": stopper, **sac.optimizers()}
     frames = resume_frames(checkpointer, stateful, resume=cfg.checkpoint.resume, env=train_env, seed=cfg.seed)
     logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True),
                              resume_step=frames or None)  # no step logged twice
@@ -116,13 +104,8 @@ def main(cfg: DictConfig) -> float:
             batch = replay_buffer.sample()  # scored by the current discriminator
             metrics.update({f"train/{k}": v for k, v in sac.step(batch).items()})
             updates += 1
-            if updates % cfg.discriminator.update_every == 0:
-                batch["expert"] = expert_buffer.sample()
-                d_out = disc_loss(batch)
-                disc_opt.zero_grad()
-                sum(v for k, v in d_out.items() if k.startswith("loss_")).backward()
-                disc_opt.step()
-                metrics.update({f"train/{k}": v.detach() for k, v in d_out.items()})
+            if updates % cfg.discriminator.update_every == 0:  # the same policy batch against an expert one
+                metrics.update({f"train/{k}": v for k, v in gail.step(batch, expert_buffer.sample()).items()})
         if "train/loss_actor" in metrics:  # the last update's batch, not one mean per update
             metrics["train/gail_reward"] = batch["next", "reward"].mean()
         if cfg.discriminator.stop_on_saturation and frames > cfg.sac.init_random_frames:

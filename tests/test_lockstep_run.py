@@ -117,17 +117,20 @@ def test_ndi_lockstep_seeds_each_beat_the_random_policy_with_margin(tmp_path):
     assert_beats_random(returns, point_reach_random_returns())
 
 
-def test_red_lockstep_seeds_each_write_their_run(tmp_path):
-    cmd = [sys.executable, str(ROOT / "examples" / "red_sac_lockstep.py"), f"logger.log_dir={tmp_path}",
-           "lockstep.seeds=[0,1]", "sac.total_frames=400", "sac.init_random_frames=200", "eval.interval=200",
-           "sac.hidden_sizes=[32,32]", "red.hidden_sizes=[32,32]", "sac.batch_size=64", "red.epochs=20",
-           "bc_pretrain.epochs=5", "progress=false", "threads=1"]
+@pytest.mark.parametrize("script,method,log,extra", [
+    ("red_sac_lockstep.py", "red", "imitation_return", ["red.hidden_sizes=[32,32]", "red.epochs=20", "bc_pretrain.epochs=5"]),
+    ("gail_sac_lockstep.py", "gail", "return", ["discriminator.hidden_sizes=[32,32]", "discriminator.gradient_penalty=10"]),
+])
+def test_baseline_lockstep_seeds_each_write_their_run(tmp_path, script, method, log, extra):
+    cmd = [sys.executable, str(ROOT / "examples" / script), f"logger.log_dir={tmp_path}", "lockstep.seeds=[0,1]",
+           "sac.total_frames=400", "sac.init_random_frames=200", "eval.interval=200", "sac.hidden_sizes=[32,32]",
+           "sac.batch_size=64", "progress=false", "threads=1", *extra]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-3000:]
     records = collect_runs(tmp_path)
-    assert sorted((r.spec.method, r.spec.seed, r.status) for r in records) == [("red", 0, "done"), ("red", 1, "done")]
+    assert sorted((r.spec.method, r.spec.seed, r.status) for r in records) == [(method, 0, "done"), (method, 1, "done")]
     for record in records:
-        rows = (tmp_path / "red_sac" / POINT_REACH_ID / f"seed{record.spec.seed}" / "logs" / "scalars" / "eval"
-                / "imitation_return.csv").read_text().split()
+        folder = tmp_path / f"{method}_sac" / POINT_REACH_ID / f"seed{record.spec.seed}"
+        rows = (folder / "logs" / "scalars" / "eval" / f"{log}.csv").read_text().split()
         assert [int(r.split(",")[0]) for r in rows] == [200, 400]
     assert records[0].eval_return != records[1].eval_return

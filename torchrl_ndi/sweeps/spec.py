@@ -31,6 +31,7 @@ LOCKSTEP_SCRIPTS: dict[str, str] = {
     "sac": "train_expert_lockstep.py",
     "ndi": "ndi_sac_lockstep.py",
     "red": "red_sac_lockstep.py",
+    "gail": "gail_sac_lockstep.py",
 }
 
 
