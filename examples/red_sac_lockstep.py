@@ -12,8 +12,6 @@ batched pass. The group's folder holds the one checkpoint; re-running the comman
 """
 from __future__ import annotations
 
-import logging
-
 import hydra
 import torch
 from hydra.core.hydra_config import HydraConfig
@@ -23,21 +21,19 @@ from torchrl_ndi.data import interleave_seeds, make_lockstep_replay_buffer
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.training import (
-    BestPolicyEvaluator,
     Checkpointer,
-    fit_bc,
     LockstepRecorder,
     LockstepSACAgent,
     make_lockstep_collector,
     progress_bar,
     red_reward_from_config,
-    ReplayBufferState,
+    resume_lockstep_frames,
+    seed_evaluators,
     start_lockstep_run,
     UpdateSchedule,
 )
 from torchrl_ndi.transforms import PerSeedTransform
 
-log = logging.getLogger("red_sac_lockstep")
 OmegaConf.register_new_resolver("join", lambda values: "-".join(str(v) for v in values), replace=True)
 
 
@@ -63,10 +59,7 @@ def main(cfg: DictConfig) -> list[float]:
     agent = LockstepSACAgent.from_config(make_env(cfg.env.name, device=device), cfg.sac, seeds=seeds, device=device)
     checkpointer = Checkpointer(run.dir / "checkpoint.pt")
     if cfg.bc_pretrain.epochs > 0 and not (cfg.checkpoint.resume and checkpointer.exists()):
-        for index, (seed, seed_agent) in enumerate(zip(seeds, agent.seed_agents)):
-            fit_bc(seed_agent.actor, demos[index], epochs=cfg.bc_pretrain.epochs, lr=cfg.bc_pretrain.lr,
-                   patience=None, seed=seed, progress=cfg.progress)
-            agent.loss.copy_seed_from(index, seed_agent.loss)
+        agent.pretrain_bc(demos, epochs=cfg.bc_pretrain.epochs, lr=cfg.bc_pretrain.lr, progress=cfg.progress)
 
     # ---- One replay buffer, each seed's rows scored by its own RED reward at sample time ----------
     replay_buffer = make_lockstep_replay_buffer(num_seeds=k, capacity=cfg.sac.buffer_size,
@@ -74,18 +67,12 @@ def main(cfg: DictConfig) -> list[float]:
                                                 device=device, transform=PerSeedTransform(rewards))
 
     # ---- Per seed: evaluation with the paper's model selection; one checkpoint for the group ------
-    evaluators = [BestPolicyEvaluator(make_env(cfg.env.name, device=device, seed=seed + 10_000), seed_agent.actor,
-                                      episodes=cfg.eval.episodes, max_steps=max_steps, path=folder / "best_policy.pt",
-                                      select_by="imitation", imitation_reward=reward)  # RED: the highest support reward
-                  for seed, seed_agent, folder, reward in zip(seeds, agent.seed_agents, run.seed_dirs, rewards)]
-    stateful = {"agent": agent, "replay_buffer": ReplayBufferState(replay_buffer, directory=run.dir / "replay_buffer"),
-                "sampler": replay_buffer.sampler, **agent.updater.optimizers(),
+    evaluators = seed_evaluators(cfg.env.name, agent, run, episodes=cfg.eval.episodes, select_by="imitation", imitation_rewards=rewards,
+                                 device=device)
+    stateful = {**agent.checkpoint_objects(replay_buffer, run.dir / "replay_buffer"),
                 **{f"predictor_seed{seed}": predictor for seed, predictor in zip(seeds, predictors)},
                 **{f"evaluator_seed{seed}": evaluator for seed, evaluator in zip(seeds, evaluators)}}
-    frames = 0  # per seed
-    if cfg.checkpoint.resume and checkpointer.exists():
-        frames = int(checkpointer.restore(stateful)["frames"])
-        log.info("resumed %d seeds from %s at %d frames each", k, checkpointer.path, frames)
+    frames = resume_lockstep_frames(checkpointer, stateful, resume=cfg.checkpoint.resume)  # per seed
 
     total = cfg.sac.total_frames
     collector = make_lockstep_collector(cfg.env.name, agent.policy, seeds=seeds, frames_done=frames, total_frames=total,

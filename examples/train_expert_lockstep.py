@@ -10,8 +10,6 @@ one checkpoint, so re-running the same command resumes all K.
 """
 from __future__ import annotations
 
-import logging
-
 import hydra
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
@@ -19,18 +17,17 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl_ndi.data import interleave_seeds, make_lockstep_replay_buffer
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.training import (
-    BestPolicyEvaluator,
     Checkpointer,
     LockstepRecorder,
     LockstepSACAgent,
     make_lockstep_collector,
     progress_bar,
-    ReplayBufferState,
+    resume_lockstep_frames,
+    seed_evaluators,
     start_lockstep_run,
     UpdateSchedule,
 )
 
-log = logging.getLogger("train_expert_lockstep")
 OmegaConf.register_new_resolver("join", lambda values: "-".join(str(v) for v in values), replace=True)
 
 
@@ -51,21 +48,14 @@ def main(cfg: DictConfig) -> list[float]:
                                                 generators=agent.sampling_generators, device=device)
 
     # ---- Per seed: evaluation on its own env (the best true return is kept in its folder) ----------
-    evaluators = [BestPolicyEvaluator(make_env(cfg.env.name, device=device, seed=seed + 10_000), seed_agent.actor,
-                                      episodes=cfg.eval.episodes, max_steps=max_steps, path=folder / "best_policy.pt",
-                                      select_by="return",
-                                      keep_dir=folder / "policies" if cfg.eval.keep_policies else None)
-                  for seed, seed_agent, folder in zip(seeds, agent.seed_agents, run.seed_dirs)]
+    evaluators = seed_evaluators(cfg.env.name, agent, run, episodes=cfg.eval.episodes, select_by="return",
+                                 keep_policies=cfg.eval.keep_policies, device=device)
 
     # ---- One checkpoint for the group, and resuming ------------------------------------------
     checkpointer = Checkpointer(run.dir / "checkpoint.pt")
-    stateful = {"agent": agent, "replay_buffer": ReplayBufferState(replay_buffer, directory=run.dir / "replay_buffer"),
-                "sampler": replay_buffer.sampler, **agent.updater.optimizers(),
+    stateful = {**agent.checkpoint_objects(replay_buffer, run.dir / "replay_buffer"),
                 **{f"evaluator_seed{seed}": evaluator for seed, evaluator in zip(seeds, evaluators)}}
-    frames = 0  # per seed
-    if cfg.checkpoint.resume and checkpointer.exists():
-        frames = int(checkpointer.restore(stateful)["frames"])
-        log.info("resumed %d seeds from %s at %d frames each", k, checkpointer.path, frames)
+    frames = resume_lockstep_frames(checkpointer, stateful, resume=cfg.checkpoint.resume)  # per seed
 
     total = cfg.sac.total_frames
     collector = make_lockstep_collector(cfg.env.name, agent.policy, seeds=seeds, frames_done=frames, total_frames=total,

@@ -44,7 +44,7 @@ def test_each_seed_gets_its_own_run_folder_and_the_group_resumes(tmp_path):
         assert config["config"]["seed"] == seed and "lockstep" not in config["config"]
         assert (folder / "best_policy.pt").exists() and (folder / "final_policy.pt").exists()
     proc = _run(tmp_path, *args, "sac.total_frames=900")
-    assert "resumed 2 seeds" in proc.stderr + proc.stdout
+    assert "resumed the lock-step seeds" in proc.stderr + proc.stdout
     finals = []
     for seed in (3, 8):
         folder = task / f"seed{seed}"

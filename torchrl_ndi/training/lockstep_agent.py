@@ -11,6 +11,8 @@ from torchrl.envs import EnvBase
 
 from torchrl_ndi.agents import LockstepActor
 from torchrl_ndi.objectives import FusedSACLoss, LockstepSACLoss, LockstepSoftUpdate
+from torchrl_ndi.training.bc_fitting import fit_bc
+from torchrl_ndi.training.checkpoint import ReplayBufferState
 from torchrl_ndi.training.sac_agent import SACAgent
 from torchrl_ndi.training.sac_updater import SACUpdater
 
@@ -115,6 +117,25 @@ class LockstepSACAgent:
             raise TypeError(f"Seed agent {index} has a {type(loss).__name__}, not a FusedSACLoss.")
         self.loss.copy_seed_to(index, loss)
         return self.seed_agents[index]
+
+    def pretrain_bc(self, demonstrations: Sequence, *, epochs: int, lr: float, progress: bool = False) -> None:
+        """BC pre-training (the paper's Table 8) of each seed's actor on that seed's demonstrations.
+
+        Each seed's actor is fitted as :func:`~torchrl_ndi.training.fit_bc` fits a single run's
+        (no early stop, seeded with the seed), then written into its row of the stacked loss.
+        """
+        if len(demonstrations) != self.num_seeds:
+            raise ValueError(f"One demonstration set per seed: got {len(demonstrations)} for {self.num_seeds} seeds.")
+        for index, (seed, seed_agent, demos) in enumerate(zip(self.seeds, self.seed_agents, demonstrations)):
+            fit_bc(seed_agent.actor, demos, epochs=epochs, lr=lr, patience=None, seed=seed, progress=progress)
+            self.loss.copy_seed_from(index, seed_agent.loss)
+
+    def checkpoint_objects(self, replay_buffer, directory) -> dict:
+        """What a lock-step checkpoint saves of the agent and its buffer: the stacked state and noise
+        generators, the buffer's rows (in block files under ``directory``), the sampler's generators and
+        the optimisers. Scripts add their own (evaluators, density critics, discriminators)."""
+        return {"agent": self, "replay_buffer": ReplayBufferState(replay_buffer, directory=directory),
+                "sampler": replay_buffer.sampler, **self.updater.optimizers()}
 
     def state_dict(self) -> dict:
         """The stacked parameters, targets and temperatures, and each seed's noise generator state."""

@@ -14,7 +14,27 @@ from torchrl_ndi.training.loop import BestPolicyEvaluator, is_due
 from torchrl_ndi.training.run_recorder import RunRecorder
 from torchrl_ndi.training.run_setup import make_run_logger
 
-__all__ = ["LockstepRecorder"]
+__all__ = ["LockstepRecorder", "seed_evaluators"]
+
+
+def seed_evaluators(env_id: str, agent: LockstepSACAgent, run: LockstepRunStart, *, episodes: int, select_by: str,
+                    imitation_rewards: Sequence | None = None, keep_policies: bool = False,
+                    device: torch.device | str = "cpu") -> list[BestPolicyEvaluator]:
+    """One :class:`~torchrl_ndi.training.BestPolicyEvaluator` per seed, as that seed's single run builds it.
+
+    Seed ``s`` is evaluated on its own env seeded ``s + 10000`` with its own agent's actor, and its
+    best policy goes to its folder's ``best_policy.pt`` (every evaluated one to ``policies/``
+    with ``keep_policies``). ``select_by="imitation"`` needs ``imitation_rewards``, one reward
+    transform per seed (the paper's model selection by each seed's own reward).
+    """
+    from torchrl_ndi.envs import make_env
+
+    rewards = list(imitation_rewards) if imitation_rewards is not None else [None] * agent.num_seeds
+    return [BestPolicyEvaluator(make_env(env_id, device=device, seed=seed + 10_000), seed_agent.actor,
+                                episodes=episodes, max_steps=run.max_steps, path=folder / "best_policy.pt",
+                                select_by=select_by, imitation_reward=reward,
+                                keep_dir=folder / "policies" if keep_policies else None)
+            for seed, seed_agent, folder, reward in zip(agent.seeds, agent.seed_agents, run.seed_dirs, rewards)]
 
 
 class LockstepRecorder:

@@ -15,7 +15,7 @@ from torchrl_ndi.envs import make_lockstep_env
 from torchrl_ndi.training.checkpoint import Checkpointer
 from torchrl_ndi.training.run_folder import flatten_config
 
-__all__ = ["resume_frames", "make_run_logger", "make_collector", "make_lockstep_collector", "cut_csv_logs"]
+__all__ = ["resume_frames", "resume_lockstep_frames", "make_run_logger", "make_collector", "make_lockstep_collector", "cut_csv_logs"]
 
 log = logging.getLogger(__name__)
 
@@ -31,6 +31,17 @@ def resume_frames(checkpointer: Checkpointer, stateful: dict, *, resume: bool, e
     frames = int(checkpointer.restore(stateful)["frames"])
     env.set_seed(int(seed) + frames)
     log.info("resumed from %s at %d frames", checkpointer.path, frames)
+    return frames
+
+
+def resume_lockstep_frames(checkpointer: Checkpointer, stateful: dict, *, resume: bool) -> int:
+    """:func:`resume_frames` for a lock-step group: restores ``stateful`` when asked and a checkpoint
+    exists; returns the frames per seed done. The env copies are seeded afterwards, with
+    ``seed + frames`` each (:func:`make_lockstep_collector`)."""
+    if not (resume and checkpointer.exists()):
+        return 0
+    frames = int(checkpointer.restore(stateful)["frames"])
+    log.info("resumed the lock-step seeds from %s at %d frames each", checkpointer.path, frames)
     return frames
 
 
