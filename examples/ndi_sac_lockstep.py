@@ -91,8 +91,8 @@ def main(cfg: DictConfig) -> list[float]:
                                                 device=device, transform=PerSeedTransform(rewards))
 
     # ---- Per seed: evaluation with the paper's model selection; one checkpoint for the group ------
-    evaluators = seed_evaluators(cfg.env.name, agent, run, episodes=cfg.eval.episodes, select_by="imitation", imitation_rewards=rewards,
-                                 device=device)
+    evaluators = seed_evaluators(cfg.env.name, agent, run, episodes=cfg.eval.episodes, select_by="imitation",
+                                 imitation_rewards=rewards, device=device)
     stateful = {**agent.checkpoint_objects(replay_buffer, run.dir / "replay_buffer"),
                 **{f"critic_seed{seed}": critic for seed, critic in zip(seeds, critics)},
                 **{f"evaluator_seed{seed}": evaluator for seed, evaluator in zip(seeds, evaluators)}}
