@@ -7,7 +7,8 @@ Every arrangement trains seeds ``0 .. K-1`` with the same settings (256 x 256 ne
 timed) and is timed over the next ``--steps`` env steps *per seed*; its row is the aggregate,
 env steps of all its seeds per second. Arrangements:
 
-* ``lockstep-K<k>-t<threads>``: the loop of ``examples/ndi_sac_lockstep.py`` (``--loop ndi``,
+* ``lockstep-K<k>-t<threads>`` (and ``lockstep-x2-K<k>-t1``: two such processes side by side, one
+  thread each, ``2k`` seeds in all): the loop of ``examples/ndi_sac_lockstep.py`` (``--loop ndi``,
   the default: each seed's own NDI reward) or ``examples/train_expert_lockstep.py``
   (``--loop sac``), issue 20: ``k`` seeds stacked in one process with ``threads`` torch threads;
 * ``ours-x2-t1``: two single runs of the same default loop side by side, one thread each (the
@@ -93,6 +94,8 @@ def _worker(args) -> float:
 def _arrangements(lockstep_seeds: list[int], lockstep_threads: list[int]) -> dict[str, tuple[str, int, int, int]]:
     """``name -> (worker, processes side by side, seeds per process, threads per process)``."""
     out = {f"lockstep-K{k}-t{t}": ("lockstep", 1, k, t) for t in lockstep_threads for k in lockstep_seeds}
+    # two lock-step processes side by side, one thread each (the arrangement the single runs prefer)
+    out.update({f"lockstep-x2-K{k}-t1": ("lockstep", 2, k, 1) for k in lockstep_seeds})
     for impl in ("ours", "sb3"):
         out[f"{impl}-x2-t1"] = (impl, 2, 1, 1)
         out[f"{impl}-x1-t2"] = (impl, 1, 1, 2)
