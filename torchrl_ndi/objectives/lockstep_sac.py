@@ -218,6 +218,7 @@ class LockstepSACLoss(LossModule):
             a TensorDict of ``loss_actor``, ``loss_qvalue``, ``loss_alpha``, ``alpha`` and
             ``entropy``, each of shape ``[K]``.
         """
+        FusedSACLoss._refuse_loss_masks(tensordict)  # as the single-run loss: a mask would be silently ignored
         keys = self.tensor_keys
         obs = tensordict.get(self._actor_in_key)
         if obs.ndim != 3 or obs.shape[0] != self.num_seeds:
