@@ -29,12 +29,13 @@ from torchrl_ndi.training import (
     red_reward_from_config,
     resume_lockstep_frames,
     seed_evaluators,
+    register_lockstep_resolver,
     start_lockstep_run,
     UpdateSchedule,
 )
 from torchrl_ndi.transforms import PerSeedTransform
 
-OmegaConf.register_new_resolver("join", lambda values: "-".join(str(v) for v in values), replace=True)
+register_lockstep_resolver()
 
 
 @hydra.main(config_path="config", config_name="red_sac_lockstep", version_base="1.3")

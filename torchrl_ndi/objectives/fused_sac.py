@@ -1,8 +1,11 @@
 """SAC's losses computed in one pass of plain tensor code, optionally with bfloat16 matmuls."""
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import torch
 from tensordict import TensorDict, TensorDictBase
+from tensordict.utils import NestedKey
 from torch import nn
 from torchrl.modules import MLP
 from torchrl.objectives import AUTO_LOSS_MASK_KEYS, SACLoss
@@ -18,6 +21,31 @@ _FALLBACK = "TorchRL's SACLoss (make_sac_loss(..., implementation='torchrl'))"
 
 def _key(name: str, leaf: str) -> tuple[str, ...]:
     return (*name.split("."), leaf)
+
+
+def batched_linear(h: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None, dtype: torch.dtype) -> torch.Tensor:
+    """``h @ weight^T + bias``, batched over the leading dimension, computed in ``dtype``.
+
+    ``h`` is ``[G, N, in]``, ``weight`` ``[G, out, in]``, ``bias`` ``[G, out]`` or ``None``: ``G``
+    stacked linear layers (a Q-ensemble, or ``K`` seeds' layers) as one ``baddbmm``.
+    """
+    weight = weight.to(dtype).transpose(-1, -2)
+    h = h.to(dtype)
+    return torch.bmm(h, weight) if bias is None else torch.baddbmm(bias.to(dtype).unsqueeze(-2), h, weight)
+
+
+def q_network_input(tensordict: TensorDictBase, action: torch.Tensor, in_keys: Sequence[NestedKey],
+                    action_key: NestedKey) -> torch.Tensor:
+    """A Q-network's input: its ``in_keys`` read from ``tensordict``, in order, with ``action`` for the action key."""
+    return torch.cat([action if key == action_key else tensordict.get(key) for key in in_keys], -1)
+
+
+def clamped_temperature(log_alpha: torch.Tensor, min_log_alpha: float | None, max_log_alpha: float | None) -> torch.Tensor:
+    """SAC's temperature ``exp(log_alpha)`` (no gradient), ``log_alpha`` first clamped in place as SACLoss does."""
+    if min_log_alpha is not None or max_log_alpha is not None:
+        log_alpha.data.clamp_(min_log_alpha, max_log_alpha)
+    with torch.no_grad():
+        return log_alpha.exp()
 
 
 class FusedSACLoss(SACLoss):
@@ -136,16 +164,11 @@ class FusedSACLoss(SACLoss):
                 h = layer(h)
                 continue
             dt = torch.float32 if key == self._q_output_key else self.matmul_dtype
-            h = h.to(dt)
-            weight = params.get(key).to(dt).transpose(-1, -2)
-            bias = params.get((*key[:-1], "bias"), None)
-            h = torch.bmm(h, weight) if bias is None else torch.baddbmm(bias.to(dt).unsqueeze(-2), h, weight)
+            h = batched_linear(h, params.get(key), params.get((*key[:-1], "bias"), None), dt)
         return h.float().squeeze(-1)
 
     def _q_input(self, tensordict: TensorDictBase, action: torch.Tensor) -> torch.Tensor:
-        """The Q-network's input: its ``in_keys`` read from ``tensordict``, in order, with ``action`` for the action."""
-        action_key = self.tensor_keys.action
-        return torch.cat([action if k == action_key else tensordict.get(k) for k in self._q_in_keys], -1)
+        return q_network_input(tensordict, action, self._q_in_keys, self.tensor_keys.action)
 
     def _sample(self, loc: torch.Tensor, scale: torch.Tensor, noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         affine = (self._action_mid, self._action_half) if self._has_affine else None
@@ -153,11 +176,7 @@ class FusedSACLoss(SACLoss):
 
     # ---- SACLoss's conventions, on its public attributes only ----------------------------------
     def _current_alpha(self) -> torch.Tensor:
-        """The temperature ``exp(log_alpha)``, ``log_alpha`` first clamped to ``[min_log_alpha, max_log_alpha]``."""
-        if self.min_log_alpha is not None or self.max_log_alpha is not None:
-            self.log_alpha.data.clamp_(self.min_log_alpha, self.max_log_alpha)
-        with torch.no_grad():
-            return self.log_alpha.exp()
+        return clamped_temperature(self.log_alpha, self.min_log_alpha, self.max_log_alpha)
 
     def _temperature_loss(self, log_prob: torch.Tensor) -> torch.Tensor:
         """``-log_alpha (log pi + target_entropy)``; zeros without a target entropy (a fixed temperature)."""

@@ -12,7 +12,7 @@ from torchrl.objectives import LossModule
 from torchrl.objectives.value import TD0Estimator
 
 from torchrl_ndi.nn.tanh_normal import tanh_normal_rsample
-from torchrl_ndi.objectives.fused_sac import FusedSACLoss
+from torchrl_ndi.objectives.fused_sac import batched_linear, clamped_temperature, FusedSACLoss, q_network_input
 
 __all__ = ["LockstepSACLoss"]
 
@@ -24,6 +24,11 @@ def _check_generators(generators: Sequence[torch.Generator], seeds: int) -> list
     if len(generators) != seeds:
         raise ValueError(f"One torch.Generator per seed is needed: got {len(generators)} for {seeds} seeds.")
     return generators
+
+
+def _same(a: object, b: object) -> bool:
+    """Equality of two settings, tensors compared element-wise."""
+    return torch.equal(a, b) if isinstance(a, torch.Tensor) else a == b
 
 
 class LockstepSACLoss(LossModule):
@@ -142,7 +147,7 @@ class LockstepSACLoss(LossModule):
                                ("target_entropy", first.target_entropy, loss.target_entropy),
                                ("num_qvalue_nets", first.num_qvalue_nets, loss.num_qvalue_nets),
                                ("learned temperature", first.log_alpha.requires_grad, loss.log_alpha.requires_grad)):
-                if (a != b) if not isinstance(a, torch.Tensor) else not torch.equal(a, b):
+                if not _same(a, b):
                     raise ValueError(f"Seed {k}'s loss has {what} {b!r}, seed 0's {a!r}: lock-step seeds run "
                                      f"one configuration. Build every loss from the same config, or use {_FALLBACK}.")
             if not isinstance(loss.value_estimator, TD0Estimator):
@@ -161,12 +166,6 @@ class LockstepSACLoss(LossModule):
                                      f"would share between seeds; use {_FALLBACK}.")
 
     # ---- the stacked networks as tensor code -------------------------------------------------
-    def _linear(self, h: torch.Tensor, weight: torch.Tensor, bias: torch.Tensor | None, dt: torch.dtype) -> torch.Tensor:
-        """``h @ weight^T + bias`` batched over the leading dimension (``h``: ``[G, N, in]``)."""
-        weight = weight.to(dt).transpose(-1, -2)
-        h = h.to(dt)
-        return torch.bmm(h, weight) if bias is None else torch.baddbmm(bias.to(dt).unsqueeze(-2), h, weight)
-
     def actor_loc_scale(self, obs: torch.Tensor, params: TensorDictBase | None = None) -> tuple[torch.Tensor, torch.Tensor]:
         """The ``K`` actors' ``(loc, scale)`` on ``obs`` of shape ``[K, N, obs_dim]``."""
         params = self.actor_network_params if params is None else params
@@ -176,7 +175,7 @@ class LockstepSACLoss(LossModule):
                 h = layer(h)
             else:
                 dt = torch.float32 if key == self._actor_output_key else self.matmul_dtype
-                h = self._linear(h, params.get(key), params.get((*key[:-1], "bias"), None), dt)
+                h = batched_linear(h, params.get(key), params.get((*key[:-1], "bias"), None), dt)
         return self._actor_layers[-1][1](h.float())
 
     def qvalues(self, inputs: torch.Tensor, params: TensorDictBase) -> torch.Tensor:
@@ -191,7 +190,7 @@ class LockstepSACLoss(LossModule):
             dt = torch.float32 if key == self._q_output_key else self.matmul_dtype
             weight = params.get(key)
             bias = params.get((*key[:-1], "bias"), None)
-            h = self._linear(h, weight.reshape(k * q, *weight.shape[2:]),
+            h = batched_linear(h, weight.reshape(k * q, *weight.shape[2:]),
                              None if bias is None else bias.reshape(k * q, *bias.shape[2:]), dt)
         return h.float().reshape(k, q, n)
 
@@ -200,15 +199,11 @@ class LockstepSACLoss(LossModule):
         return tanh_normal_rsample(loc, scale, noise, self._affine)
 
     def _q_input(self, tensordict: TensorDictBase, action: torch.Tensor) -> torch.Tensor:
-        return torch.cat([action if key == self._template_action_key else tensordict.get(key)
-                          for key in self._q_in_keys], -1)
+        return q_network_input(tensordict, action, self._q_in_keys, self._template_action_key)
 
     def current_alpha(self) -> torch.Tensor:
         """The ``K`` temperatures, ``log_alpha`` first clamped as :class:`~torchrl.objectives.SACLoss` does."""
-        if self.min_log_alpha is not None or self.max_log_alpha is not None:
-            self.log_alpha.data.clamp_(self.min_log_alpha, self.max_log_alpha)
-        with torch.no_grad():
-            return self.log_alpha.exp()
+        return clamped_temperature(self.log_alpha, self.min_log_alpha, self.max_log_alpha)
 
     # ---- the loss ------------------------------------------------------------------------------
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:

@@ -6,6 +6,7 @@ from typing import Any
 
 import torch
 
+from torchrl_ndi.envs import make_env
 from torchrl_ndi.training.checkpoint import Checkpointer
 from torchrl_ndi.training.final_evaluation import finish_run
 from torchrl_ndi.training.lockstep_agent import LockstepSACAgent
@@ -27,8 +28,6 @@ def seed_evaluators(env_id: str, agent: LockstepSACAgent, run: LockstepRunStart,
     with ``keep_policies``). ``select_by="imitation"`` needs ``imitation_rewards``, one reward
     transform per seed (the paper's model selection by each seed's own reward).
     """
-    from torchrl_ndi.envs import make_env
-
     rewards = list(imitation_rewards) if imitation_rewards is not None else [None] * agent.num_seeds
     return [BestPolicyEvaluator(make_env(env_id, device=device, seed=seed + 10_000), seed_agent.actor,
                                 episodes=episodes, max_steps=run.max_steps, path=folder / "best_policy.pt",

@@ -16,7 +16,28 @@ from torchrl_ndi.envs import episode_limit
 from torchrl_ndi.training.config_checks import check_config
 from torchrl_ndi.training.run_folder import RunFolder
 
-__all__ = ["LockstepRunStart", "start_lockstep_run", "seed_config"]
+__all__ = ["LockstepRunStart", "register_lockstep_resolver", "start_lockstep_run", "seed_config"]
+
+
+def _join_seeds(values: Sequence[Any]) -> str:
+    return "-".join(str(v) for v in values)
+
+
+def register_lockstep_resolver() -> None:
+    """Registers the ``${join:...}`` OmegaConf resolver that the lock-step configs name their folder with.
+
+    ``lockstep_seeds${join:${lockstep.seeds}}`` becomes ``lockstep_seeds0-1-2`` for seeds
+    ``[0, 1, 2]``. A lock-step script calls this before ``@hydra.main`` composes its config;
+    calling it again is harmless.
+
+    Examples:
+        >>> from omegaconf import OmegaConf
+        >>> from torchrl_ndi.training import register_lockstep_resolver
+        >>> register_lockstep_resolver()
+        >>> OmegaConf.create({"seeds": [0, 1, 2], "dir": "lockstep_seeds${join:${seeds}}"}).dir
+        'lockstep_seeds0-1-2'
+    """
+    OmegaConf.register_new_resolver("join", _join_seeds, replace=True)
 
 
 def seed_config(config: Mapping[str, Any], seed: int) -> dict[str, Any]:
