@@ -57,7 +57,9 @@ class FusedSACLoss(SACLoss):
     draws: with the same torch seed both give the same numbers to float32 rounding. What
     changes is how they are computed:
 
-    * the actor runs once on the concatenated ``s_t`` and ``s_{t+1}`` rows;
+    * the actor's pass on ``s_{t+1}`` (for the target) runs without a graph, so the backward
+      covers the ``B`` rows of ``s_t`` only (a concatenated pass over both spent half its
+      backward on rows whose gradient is zero);
     * the Q-ensemble runs as batched matmuls (``baddbmm``) over its stacked parameters,
       without ``vmap`` or tensordict traffic;
     * the tanh-Gaussian sample and its log-probability are written out in closed form;
@@ -225,15 +227,17 @@ class FusedSACLoss(SACLoss):
         if obs.ndim != 2:
             raise ValueError(f"FusedSACLoss takes a flat batch [B, D] of transitions, got observations of shape "
                              f"{tuple(obs.shape)}; reshape(-1) the batch first.")
-        loc, scale = self._actor_loc_scale(torch.cat([obs, next_obs]))
+        with torch.no_grad():  # the target's actor pass: no graph, so the backward covers the B current rows only
+            next_loc, next_scale = self._actor_loc_scale(next_obs)
+        loc, scale = self._actor_loc_scale(obs)
         # the same draws as SACLoss: the next actions' noise first (target), then the current ones (actor)
-        noise_next = torch.empty_like(loc[b:]).normal_()
-        noise = torch.empty_like(loc[:b]).normal_()
-        action_pi, log_prob = self._sample(loc[:b], scale[:b], noise)
+        noise_next = torch.empty_like(next_loc).normal_()
+        noise = torch.empty_like(loc).normal_()
+        action_pi, log_prob = self._sample(loc, scale, noise)
         alpha = self._current_alpha()
 
         with torch.no_grad():
-            next_action, next_log_prob = self._sample(loc[b:].detach(), scale[b:].detach(), noise_next)
+            next_action, next_log_prob = self._sample(next_loc, next_scale, noise_next)
             next_q = self._qvalues(self._q_input(next_td, next_action), self.target_qvalue_network_params)
             next_value = (next_q - alpha * next_log_prob).min(0)[0]
             reward = next_td.get(keys.reward).reshape(b)

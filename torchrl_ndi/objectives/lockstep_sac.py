@@ -222,17 +222,18 @@ class LockstepSACLoss(LossModule):
         next_td = tensordict.get("next")
         next_obs = next_td.get(self._actor_in_key)
         k, b = obs.shape[:2]
-        loc, scale = self.actor_loc_scale(torch.cat([obs, next_obs], 1))
-        act_dim = loc.shape[-1]
+        with torch.no_grad():  # as FusedSACLoss: no backward through the next states' actor pass
+            next_loc, next_scale = self.actor_loc_scale(next_obs)
+        loc, scale = self.actor_loc_scale(obs)
         # per seed, FusedSACLoss's order of draws: the next actions' noise first, then the current ones
-        noise = torch.empty(k, 2 * b, act_dim, device=loc.device)
+        noise_next, noise = torch.empty_like(next_loc), torch.empty_like(loc)
         for seed, gen in enumerate(self.generators):
-            noise[seed, b:].normal_(generator=gen)
-            noise[seed, :b].normal_(generator=gen)
-        action_pi, log_prob = self.sample(loc[:, :b], scale[:, :b], noise[:, :b])
+            noise_next[seed].normal_(generator=gen)
+            noise[seed].normal_(generator=gen)
+        action_pi, log_prob = self.sample(loc, scale, noise)
         alpha = self.current_alpha()
         with torch.no_grad():
-            next_action, next_log_prob = self.sample(loc[:, b:].detach(), scale[:, b:].detach(), noise[:, b:])
+            next_action, next_log_prob = self.sample(next_loc, next_scale, noise_next)
             next_q = self.qvalues(self._q_input(next_td, next_action), self.qvalue_target_params)
             next_value = (next_q - alpha.view(k, 1, 1) * next_log_prob.unsqueeze(1)).min(1)[0]
             reward = next_td.get(keys.reward).reshape(k, b)
