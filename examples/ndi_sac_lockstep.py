@@ -4,6 +4,7 @@ Kim, Jindal, Song, Song, Sui, Ermon, "Imitation with Neural Density Models", Neu
 
     python examples/ndi_sac_lockstep.py lockstep.seeds=[0,1,2]                    # PointReach, MADE
     python examples/ndi_sac_lockstep.py env=hopper density.model=ebm lockstep.seeds=[0,1,2,3,4] threads=2
+    python examples/ndi_sac_lockstep.py env=hopper expert_replay.fraction=0.5 lockstep.seeds=[0,1,2]  # + expert replay
 
 Each seed is an NDI run of its own -- its demonstrations, phase-1 density, reward (shape,
 absorbing reward, MI marginals from its own policy's transitions), env copy, actor noise,
@@ -21,7 +22,12 @@ import torch
 from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 
-from torchrl_ndi.data import interleave_seeds, make_lockstep_replay_buffer, random_policy_transitions
+from torchrl_ndi.data import (
+    interleave_seeds,
+    LockstepExpertReplayMix,
+    make_lockstep_replay_buffer,
+    random_policy_transitions,
+)
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.metrics import diagnose_reward
@@ -52,10 +58,8 @@ def main(cfg: DictConfig) -> list[float]:
     run = start_lockstep_run(OmegaConf.to_container(cfg, resolve=True), run_dir=HydraConfig.get().runtime.output_dir,
                              job_name="ndi_sac", overrides=HydraConfig.get().overrides.task)  # seeds read as ndi_sac.py runs
     seeds, device, max_steps, k = run.seeds, run.device, run.max_steps, len(run.seeds)
-    for setting, unsupported in (("expert_replay.fraction", cfg.expert_replay.fraction > 0),
-                                 ("reward.critic=learned", cfg.reward.critic == "learned")):
-        if unsupported:
-            raise SystemExit(f"error: {setting} is not supported in lock-step yet; run its seeds with ndi_sac.py.")
+    if cfg.reward.critic == "learned":
+        raise SystemExit("error: reward.critic=learned is not supported in lock-step yet; run its seeds with ndi_sac.py.")
 
     # ---- Per seed: demonstrations, phase 1 (the density, kept in the seed's folder) and its reward --
     demos, critics, rewards = [], [], []
@@ -90,6 +94,9 @@ def main(cfg: DictConfig) -> list[float]:
     replay_buffer = make_lockstep_replay_buffer(num_seeds=k, capacity=cfg.sac.buffer_size,
                                                 batch_size=cfg.sac.batch_size, generators=agent.sampling_generators,
                                                 device=device, transform=PerSeedTransform(rewards))
+    # optional expert replay: a fixed share of each seed's batch from its own demonstrations, scored by its
+    # own NDI reward (an acceleration, reported as its own row; 0 = plain NDI)
+    sampler = LockstepExpertReplayMix(replay_buffer, demos, fraction=cfg.expert_replay.fraction)
 
     # ---- Per seed: evaluation with the paper's model selection; one checkpoint for the group ------
     evaluators = seed_evaluators(cfg.env.name, agent, run, episodes=cfg.eval.episodes, select_by="imitation",
@@ -118,7 +125,7 @@ def main(cfg: DictConfig) -> list[float]:
         bar.update(data.shape[1])
         metrics = {}
         for _ in range(schedule.updates(frames=frames, new_frames=data.shape[1])):
-            batch = replay_buffer.sample().reshape(k, -1)  # each seed's NDI reward is computed here
+            batch = sampler.sample()  # [K, B]; each seed's NDI reward is computed here
             metrics = agent.updater.step(batch)  # every entry of shape [K]
         if metrics:  # the last update's batch, not one mean per update
             metrics["ndi_reward"] = batch["next", "reward"].reshape(k, -1).mean(1)

@@ -262,3 +262,77 @@ def test_per_seed_transform_gives_each_seed_its_own_reward():
     assert not torch.allclose(batch["next", "reward"][0], batch["next", "reward"][1])
     with pytest.raises(ValueError, match="interleave_seeds"):
         PerSeedTransform(rewards)(TensorDict(observation=torch.zeros(3, 3), batch_size=[3]))
+
+
+def _ndi_rewards(seeds):
+    from torchrl_ndi.density import MADE
+    from torchrl_ndi.transforms import GaussianKernelCritic, ndi_reward
+
+    rewards = []
+    for seed in seeds:
+        torch.manual_seed(seed)
+        rewards.append(ndi_reward(MADE(3, 2, hidden_sizes=(8, 8)), GaussianKernelCritic(3), lambda_f=0.5,
+                                  reward_floor=-50.0))
+    return rewards
+
+
+def _transitions(shape, seed, *, shift=0.0):
+    g = torch.Generator().manual_seed(seed)
+    return TensorDict(observation=torch.randn(*shape, 3, generator=g) + shift,
+                      action=torch.rand(*shape, 2, generator=g) * 2 - 1,
+                      next=TensorDict(observation=torch.randn(*shape, 3, generator=g),
+                                      reward=torch.full((*shape, 1), 1e6),  # the expert's own reward: never used
+                                      terminated=torch.rand(*shape, 1, generator=g) < 0.1,
+                                      done=torch.zeros(*shape, 1, dtype=torch.bool)), batch_size=shape)
+
+
+def _expert_mix(seeds, demos, fraction=0.25):
+    import copy
+
+    from torchrl_ndi.data import LockstepExpertReplayMix
+    from torchrl_ndi.transforms import PerSeedTransform
+
+    rewards = _ndi_rewards(seeds)
+    alone = [copy.deepcopy(r) for r in rewards]
+    rb = make_lockstep_replay_buffer(num_seeds=len(seeds), capacity=100, batch_size=16,
+                                     generators=_generators(seeds), transform=PerSeedTransform(rewards))
+    data = torch.stack([_transitions((20,), 100 + s, shift=2.0) for s in seeds])
+    rb.extend(interleave_seeds(data, len(seeds)))
+    for k in range(len(seeds)):
+        alone[k].inv(data[k].clone())  # each seed's own writes, to score its rows by themselves
+    return LockstepExpertReplayMix(rb, demos, fraction=fraction), alone
+
+
+def test_lockstep_expert_replay_gives_each_seed_its_own_demonstrations_scored_by_its_own_reward():
+    seeds = (0, 1)
+    demos = [_transitions((30,), 10 + s) for s in seeds]
+    mix, alone = _expert_mix(seeds, demos)
+    batch = mix.sample()
+    assert batch.shape == (2, 16)
+    assert batch["is_expert"].sum(1).tolist() == [4, 4] and not bool(batch["is_expert"][:, :12].any())
+    for k in seeds:
+        expert = batch[k][batch["is_expert"][k]]
+        # the rows are seed k's demonstrations, and their reward is seed k's NDI reward, not the expert's own
+        matches = (expert["observation"].unsqueeze(1) == demos[k]["observation"].unsqueeze(0)).all(-1)
+        assert bool(matches.any(1).all())
+        rescored = alone[k](expert.exclude(("next", "reward"), "is_expert").clone())["next", "reward"]
+        torch.testing.assert_close(expert["next", "reward"], rescored)
+        assert bool((expert["next", "reward"].abs() < 1e5).all())
+    # seed 1's batches are those it draws alone: the expert draws use its own sampling generator
+    alone_mix, _ = _expert_mix((1,), demos[1:])
+    group_mix, _ = _expert_mix(seeds, demos)
+    for _ in range(3):
+        torch.testing.assert_close(group_mix.sample()[1]["observation"], alone_mix.sample()[0]["observation"])
+
+
+def test_lockstep_expert_replay_refuses_a_plain_buffer_and_a_missing_seed():
+    from torchrl_ndi.data import LockstepExpertReplayMix
+
+    plain = TensorDictReplayBuffer(storage=LazyTensorStorage(10), batch_size=4)
+    with pytest.raises(TypeError, match="PerSeedSampler"):
+        LockstepExpertReplayMix(plain, [_transitions((5,), 0)], fraction=0.5)
+    rb = make_lockstep_replay_buffer(num_seeds=2, capacity=10, batch_size=4)
+    with pytest.raises(ValueError, match="One demonstration set per seed"):
+        LockstepExpertReplayMix(rb, [_transitions((5,), 0)], fraction=0.5)
+    with pytest.raises(ValueError, match=r"fraction must be a number in \[0, 1\)"):
+        LockstepExpertReplayMix(rb, [_transitions((5,), 0)] * 2, fraction=1.0)

@@ -92,7 +92,8 @@ def _run_ndi(tmp: Path, *overrides: str) -> subprocess.CompletedProcess:
 
 def test_ndi_lockstep_seeds_have_their_own_density_reward_and_folder(tmp_path):
     _run_ndi(tmp_path, "lockstep.seeds=[0,1]", "sac.total_frames=600", "sac.init_random_frames=200",
-             "eval.interval=300", "checkpoint.interval=300", "density.epochs=5", "logger.exp_name=ls")
+             "eval.interval=300", "checkpoint.interval=300", "density.epochs=5", "logger.exp_name=ls",
+             "expert_replay.fraction=0.5")  # each seed's batches half its own demonstrations
     task = tmp_path / "ls" / POINT_REACH_ID
     assert (task / "made_lockstep_seeds0-1" / "checkpoint.pt").exists()
     densities = []

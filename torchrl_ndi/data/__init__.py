@@ -8,8 +8,8 @@ from torchrl_ndi.data.demonstrations import (
     tensors_sha256,
     validate_transitions,
 )
-from torchrl_ndi.data.expert_replay import ExpertReplayMix
-from torchrl_ndi.data.lockstep_replay import PerSeedSampler, interleave_seeds, make_lockstep_replay_buffer
+from torchrl_ndi.data.expert_replay import ExpertReplayMix, ExpertRows
+from torchrl_ndi.data.lockstep_replay import LockstepExpertReplayMix, PerSeedSampler, interleave_seeds, make_lockstep_replay_buffer
 from torchrl_ndi.data.minari_format import (
     MinariReader,
     load_minari_demonstrations,
@@ -22,6 +22,8 @@ from torchrl_ndi.data.random_rollouts import random_policy_transitions
 __all__ = [
     "TRAJECTORY_KEY",
     "ExpertReplayMix",
+    "ExpertRows",
+    "LockstepExpertReplayMix",
     "PerSeedSampler",
     "interleave_seeds",
     "make_lockstep_replay_buffer",

@@ -7,8 +7,9 @@ import torch
 from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torchrl.data import ReplayBuffer
+from torchrl.envs.transforms import Compose
 
-__all__ = ["ExpertReplayMix"]
+__all__ = ["ExpertReplayMix", "ExpertRows"]
 
 _REQUIRED: tuple[NestedKey, ...] = ("observation", "action", ("next", "observation"), ("next", "done"),
                                     ("next", "terminated"))
@@ -64,8 +65,72 @@ class ExpertReplayMix:
 
     def __init__(self, replay_buffer: ReplayBuffer, demonstrations: TensorDictBase, *, fraction: float,
                  batch_size: int | None = None) -> None:
-        if not isinstance(fraction, (int, float)) or isinstance(fraction, bool) or not 0.0 <= fraction < 1.0:
-            raise ValueError(f"fraction must be a number in [0, 1), got {fraction!r}; 0 turns expert replay off.")
+        self.batch_size = replay_buffer.batch_size if batch_size is None else int(batch_size)
+        self.replay_buffer = replay_buffer
+        self.fraction = float(fraction)
+        self.expert_rows = expert_rows_per_batch(fraction, self.batch_size)
+        self.expert = ExpertRows(demonstrations, getattr(replay_buffer, "transform", None), rows=self.expert_rows)
+
+    @property
+    def demonstrations(self) -> TensorDictBase:
+        """The expert transitions (with the buffer's write-time terms cached on them)."""
+        return self.expert.demonstrations
+
+    def sample(self) -> TensorDictBase:
+        """``batch_size`` rows: the agent's first, then the expert's, with a boolean ``is_expert`` entry."""
+        agent = _agent_rows(self.replay_buffer, self.batch_size - self.expert_rows)
+        if self.expert_rows == 0:
+            return agent
+        return torch.cat([agent, self.expert.sample(agent.get("observation").device)], 0)
+
+
+def expert_rows_per_batch(fraction: float, batch_size: int | None) -> int:
+    """The expert's rows in a batch of ``batch_size``: ``round(fraction * batch_size)``, checked.
+
+    Raises:
+        ValueError: ``fraction`` is not in ``[0, 1)``, ``batch_size`` is not positive, or no agent row is left.
+    """
+    if not isinstance(fraction, (int, float)) or isinstance(fraction, bool) or not 0.0 <= fraction < 1.0:
+        raise ValueError(f"fraction must be a number in [0, 1), got {fraction!r}; 0 turns expert replay off.")
+    if batch_size is None or batch_size < 1:
+        raise ValueError(f"batch_size must be a positive int (or set one on the buffer), got {batch_size!r}.")
+    rows = round(float(fraction) * batch_size)
+    if fraction > 0 and rows == batch_size:
+        raise ValueError(f"fraction={fraction} leaves no agent rows in a batch of {batch_size}.")
+    return rows
+
+
+def _agent_rows(replay_buffer: ReplayBuffer, rows: int) -> TensorDictBase:
+    """``rows`` transitions sampled (and scored) by the agent's buffer, marked ``is_expert = False``."""
+    with warnings.catch_warnings():  # the agent's share differs from the buffer's batch size on purpose
+        warnings.filterwarnings("ignore", message="Got conflicting batch_sizes")
+        agent = replay_buffer.sample(batch_size=rows)
+    agent = agent.select(*_REQUIRED, ("next", "reward"))
+    agent.set(ExpertReplayMix.is_expert_key,
+              torch.zeros(agent.shape, dtype=torch.bool, device=agent.get("observation").device))
+    return agent
+
+
+class ExpertRows:
+    """The expert's share of a replay batch: ``rows`` demonstration transitions drawn uniformly with
+    replacement, scored by an agent buffer's ``transform`` and marked ``is_expert = True``.
+
+    The piece :class:`ExpertReplayMix` (one run) and
+    :class:`~torchrl_ndi.data.LockstepExpertReplayMix` (one per lock-step seed, each with its
+    seed's reward and generator) share. The terms ``transform`` caches at write time (those of
+    its parts with a ``cache_key``: a frozen density's reward) are stored on the demonstrations
+    once, as the buffer stores them on its own rows; the other parts (the MI term's memory of
+    recent agent transitions) run only forward, so they never see the expert's rows.
+
+    Args:
+        demonstrations: flat expert transitions (see :class:`ExpertReplayMix`).
+        transform: the agent buffer's transform, or ``None``.
+
+    Keyword Args:
+        rows: expert rows per batch.
+    """
+
+    def __init__(self, demonstrations: TensorDictBase, transform, *, rows: int) -> None:
         if demonstrations.batch_dims != 1 or demonstrations.numel() == 0:
             raise ValueError(f"demonstrations must be a non-empty flat TensorDict of transitions, got batch size "
                              f"{tuple(demonstrations.batch_size)}; reshape(-1) a [trajectory, time] one.")
@@ -73,46 +138,28 @@ class ExpertReplayMix:
         if missing:
             raise KeyError(f"The demonstrations lack {missing}: expert replay needs whole transitions, e.g. from "
                            "torchrl_ndi.experts.expert_demonstrations or an env.rollout.")
-        self.batch_size = replay_buffer.batch_size if batch_size is None else int(batch_size)
-        if self.batch_size is None or self.batch_size < 1:
-            raise ValueError(f"batch_size must be a positive int (or set one on the buffer), got {self.batch_size!r}.")
-        self.replay_buffer = replay_buffer
-        self.fraction = float(fraction)
-        self.expert_rows = round(self.fraction * self.batch_size)
-        if fraction > 0 and self.expert_rows == self.batch_size:
-            raise ValueError(f"fraction={fraction} leaves no agent rows in a batch of {self.batch_size}.")
+        self.rows = int(rows)
+        parts = [] if transform is None else list(transform) if isinstance(transform, Compose) else [transform]
+        self.transform = transform if parts else None
         self.demonstrations = demonstrations.select(*_REQUIRED).clone()
-        self._cache_frozen_terms()
-
-    def _cache_frozen_terms(self) -> None:
-        """Stores the terms the buffer's transform caches at write time (a frozen density's reward)
-        on the expert rows once, as the buffer does for its own rows. Only transforms with a
-        ``cache_key`` are run: the others (the MI term's memory of recent agent transitions) must
-        never see the expert's."""
-        transform = getattr(self.replay_buffer, "transform", None)
-        for part in (transform if transform is not None else []):
+        for part in parts:
             if getattr(part, "cache_key", None) is not None:
                 self.demonstrations = part.inv(self.demonstrations)
-    def sample(self) -> TensorDictBase:
-        """``batch_size`` rows: the agent's first, then the expert's, with a boolean ``is_expert`` entry."""
-        with warnings.catch_warnings():  # the agent's share differs from the buffer's batch size on purpose
-            warnings.filterwarnings("ignore", message="Got conflicting batch_sizes")
-            agent = self.replay_buffer.sample(batch_size=self.batch_size - self.expert_rows)
-        device = agent.device if agent.device is not None else agent.get("observation").device
-        agent = agent.select(*_REQUIRED, ("next", "reward"))
-        agent.set(self.is_expert_key, torch.zeros(agent.shape, dtype=torch.bool, device=device))
-        if self.expert_rows == 0:
-            return agent
+
+    def sample(self, device: torch.device, generator: torch.Generator | None = None) -> TensorDictBase:
+        """``rows`` scored expert transitions on ``device``; indices from ``generator`` (a CPU one) or,
+        without it, from torch's global generator on ``device``."""
         if self.demonstrations.device != device:
             self.demonstrations = self.demonstrations.to(device)
-        idx = torch.randint(self.demonstrations.numel(), (self.expert_rows,), device=device)
+        n = self.demonstrations.numel()
+        idx = (torch.randint(n, (self.rows,), device=device) if generator is None
+               else torch.randint(n, (self.rows,), generator=generator).to(device))
         expert = self.demonstrations[idx]
-        transform = getattr(self.replay_buffer, "transform", None)
-        if transform is not None and len(transform) > 0:
-            expert = transform(expert)
+        if self.transform is not None:
+            expert = self.transform(expert)
         if expert.get(("next", "reward"), None) is None:
             raise KeyError("The replay buffer's transform wrote no ('next', 'reward') on expert rows: expert replay "
                            "needs the imitation reward as a transform of the buffer (e.g. ndi_reward).")
         expert = expert.select(*_REQUIRED, ("next", "reward"))
-        expert.set(self.is_expert_key, torch.ones(expert.shape, dtype=torch.bool, device=device))
-        return torch.cat([agent, expert], 0)
+        expert.set(ExpertReplayMix.is_expert_key, torch.ones(expert.shape, dtype=torch.bool, device=device))
+        return expert

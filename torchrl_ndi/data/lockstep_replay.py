@@ -9,8 +9,11 @@ from tensordict import TensorDictBase
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl.data.replay_buffers.samplers import Sampler
 from torchrl.data.replay_buffers.storages import Storage
+from torchrl.envs.transforms import Compose
 
-__all__ = ["PerSeedSampler", "interleave_seeds", "make_lockstep_replay_buffer"]
+from torchrl_ndi.data.expert_replay import ExpertRows, _agent_rows, expert_rows_per_batch
+
+__all__ = ["LockstepExpertReplayMix", "PerSeedSampler", "interleave_seeds", "make_lockstep_replay_buffer"]
 
 
 def interleave_seeds(data: TensorDictBase, num_seeds: int) -> TensorDictBase:
@@ -137,3 +140,91 @@ def make_lockstep_replay_buffer(
         raise ValueError(f"One generator per seed: got {sampler.num_seeds} for {num_seeds} seeds.")
     return TensorDictReplayBuffer(storage=LazyTensorStorage(num_seeds * capacity, device=device), sampler=sampler,
                                   batch_size=num_seeds * batch_size, transform=transform)
+
+
+class LockstepExpertReplayMix:
+    """:class:`~torchrl_ndi.data.ExpertReplayMix` for ``K`` lock-step seeds: each seed's batch holds a
+    fixed share of *its own* demonstrations, scored by *its own* reward.
+
+    Samples ``B - E`` rows of each seed from a lock-step buffer
+    (:func:`make_lockstep_replay_buffer`, scored there by its
+    :class:`~torchrl_ndi.transforms.PerSeedTransform`), then ``E = round(fraction * B)`` rows of
+    seed ``k``'s demonstrations, drawn with seed ``k``'s sampling generator (so a seed's batches do
+    not depend on which seeds share the buffer, and the sampler's checkpoint covers them) and scored
+    by seed ``k``'s transform, exactly as a single run's :class:`~torchrl_ndi.data.ExpertReplayMix`
+    scores them (the write-time terms cached on the demonstrations once; the MI memory never sees
+    them). An acceleration of Neural Density Imitation (Kim et al., "Imitation with Neural Density
+    Models", NeurIPS 2021) that stays within its objective, reported as its own row.
+
+    Args:
+        replay_buffer: the lock-step buffer (a :class:`PerSeedSampler`, batch size ``K * B``).
+        demonstrations: one flat set of expert transitions per seed, in the seeds' row order.
+
+    Keyword Args:
+        fraction: each seed's expert share of its batch, in ``[0, 1)``.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl_ndi.data import LockstepExpertReplayMix, interleave_seeds, make_lockstep_replay_buffer
+        >>> def transitions(shape, seed):
+        ...     n = shape[-1]
+        ...     done = torch.zeros(*shape, 1, dtype=torch.bool)
+        ...     return TensorDict(observation=torch.full((*shape, 2), float(seed)), action=torch.zeros(*shape, 1),
+        ...                       next=TensorDict(observation=torch.zeros(*shape, 2), reward=torch.zeros(*shape, 1),
+        ...                                       done=done, terminated=done, batch_size=shape), batch_size=shape)
+        >>> from torchrl_ndi.density import MADE
+        >>> from torchrl_ndi.transforms import DensityReward, PerSeedTransform
+        >>> rewards = PerSeedTransform([DensityReward(MADE(2, 1, hidden_sizes=(8, 8))) for _ in range(2)])
+        >>> rb = make_lockstep_replay_buffer(num_seeds=2, capacity=100, batch_size=8, transform=rewards)
+        >>> _ = rb.extend(interleave_seeds(transitions((2, 10), 0), 2))
+        >>> mix = LockstepExpertReplayMix(rb, [transitions((5,), 7), transitions((5,), 9)], fraction=0.25)
+        >>> batch = mix.sample()
+        >>> batch.shape, batch["is_expert"].sum(1).tolist()
+        (torch.Size([2, 8]), [2, 2])
+        >>> batch["observation"][:, -1, 0].tolist()  # each seed's expert rows are its own
+        [7.0, 9.0]
+    """
+
+    def __init__(self, replay_buffer: TensorDictReplayBuffer, demonstrations: Sequence[TensorDictBase], *,
+                 fraction: float) -> None:
+        sampler = replay_buffer.sampler
+        if not isinstance(sampler, PerSeedSampler):
+            raise TypeError(f"LockstepExpertReplayMix samples a lock-step buffer (a PerSeedSampler), got a "
+                            f"{type(sampler).__name__}; build it with make_lockstep_replay_buffer, or use "
+                            "ExpertReplayMix for a single run.")
+        k = sampler.num_seeds
+        demonstrations = list(demonstrations)
+        if len(demonstrations) != k:
+            raise ValueError(f"One demonstration set per seed: got {len(demonstrations)} for {k} seeds.")
+        self.replay_buffer = replay_buffer
+        self.num_seeds = k
+        self.batch_size = replay_buffer.batch_size // k
+        self.fraction = float(fraction)
+        self.expert_rows = expert_rows_per_batch(fraction, self.batch_size)
+        transforms = self._seed_transforms(getattr(replay_buffer, "transform", None), k)
+        self.experts = [ExpertRows(demos, transform, rows=self.expert_rows)
+                        for demos, transform in zip(demonstrations, transforms)]
+
+    @staticmethod
+    def _seed_transforms(transform, k: int) -> list:
+        """Each seed's own transform, read off the buffer's per-seed transform (``None`` each without one)."""
+        parts = [] if transform is None else list(transform) if isinstance(transform, Compose) else [transform]
+        if not parts:
+            return [None] * k
+        seed_parts = [part for part in parts if hasattr(part, "seed_transforms")]
+        if len(parts) != 1 or len(seed_parts) != 1 or len(seed_parts[0].seed_transforms) != k:
+            raise ValueError(f"LockstepExpertReplayMix scores each seed's expert rows by that seed's transform: give "
+                             f"the buffer a single PerSeedTransform of {k} transforms, got {[type(p).__name__ for p in parts]}.")
+        return list(seed_parts[0].seed_transforms)
+
+    def sample(self) -> TensorDictBase:
+        """``[K, B]`` rows: seed ``k``'s in row ``k``, its agent rows first, then its expert rows (``is_expert``)."""
+        k, agent_rows = self.num_seeds, self.batch_size - self.expert_rows
+        agent = _agent_rows(self.replay_buffer, k * agent_rows).reshape(k, agent_rows)
+        if self.expert_rows == 0:
+            return agent
+        device = agent.get("observation").device
+        expert = torch.stack([rows.sample(device, generator=gen)
+                              for rows, gen in zip(self.experts, self.replay_buffer.sampler.generators)])
+        return torch.cat([agent, expert], 1)
