@@ -9,6 +9,8 @@ the machine), then writes the return and normalised-score table, the steps to 0.
 paper's Table 9, and a plot::
 
     python benchmarks/ndi_hopper.py command --variant expert-replay --seed 0 --out /root/runs/ndi_hopper
+    python benchmarks/ndi_hopper.py command --variant expert-replay+off-support-relative+lockstep --seed 0 1 2 \\
+        --threads 2 --out /root/runs/ndi_hopper
     python benchmarks/ndi_hopper.py report /root/runs/ndi_hopper --results benchmarks/results/ndi_hopper
 
 A run folder is ``OUT/<variant>/<model>_seed<N>`` (the example's own layout under
@@ -57,9 +59,14 @@ VARIANTS["expert-replay+off-support-relative+adaptive-critic"] = [*VARIANTS["exp
                                                                   "reward.critic=adaptive"]
 VARIANTS["expert-replay+off-support-relative+adaptive-critic+lambda-f-0.1"] = [
     *VARIANTS["expert-replay+off-support-relative+adaptive-critic"], "reward.lambda_f=0.1"]
-#: Hopper's protocol: 1000-step episodes, evaluation and checkpoint every 10k steps, 1 thread.
-PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.interval=10000", "threads=1",
-            "progress=false"]
+# lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
+# examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
+# it the same way, and the pair of rows is the lock-step equivalence check on Hopper
+LOCKSTEP = "+lockstep"
+for _name in ("off-support-relative", "expert-replay+off-support-relative"):
+    VARIANTS[_name + LOCKSTEP] = VARIANTS[_name]
+#: Hopper's protocol: 1000-step episodes, evaluation and checkpoint every 10k steps (threads: 1 by default).
+PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.interval=10000", "progress=false"]
 #: The paper's Table 9 for NDI on Hopper (appendix, Table 9: mean +- std of the env steps to expert
 #: level with 25 demonstrations; the rows are NDI+MADE then NDI+EBM).
 PAPER_TABLE9 = {"made": "0.8M +- 0.2M", "ebm": "0.5M +- 0.1M"}
@@ -68,9 +75,18 @@ CURVES = ("eval/return.csv", "eval/imitation_return.csv", "train/loss_actor.csv"
           "train/mi_estimate.csv")
 
 
-def command(variant: str, seed: int, out: Path, env: str, model: str, frames: int) -> list[str]:
-    return (["python", "examples/ndi_sac.py", f"env.name={env}", f"density.model={model}",
-             f"sac.total_frames={frames}", f"seed={seed}", f"logger.log_dir={out}", f"logger.exp_name={variant}"]
+def command(variant: str, seeds: list[int], out: Path, env: str, model: str, frames: int, threads: int = 1) -> list[str]:
+    """A row's run: ``examples/ndi_sac.py`` for one seed, or, for a ``+lockstep`` row, all its
+    ``seeds`` in one ``examples/ndi_sac_lockstep.py`` process."""
+    if variant.endswith(LOCKSTEP):
+        script, seed_args = "examples/ndi_sac_lockstep.py", [f"lockstep.seeds=[{','.join(str(s) for s in seeds)}]"]
+    elif len(seeds) == 1:
+        script, seed_args = "examples/ndi_sac.py", [f"seed={seeds[0]}"]
+    else:
+        raise SystemExit(f"--variant {variant} runs one seed per command (got {seeds}); its {variant + LOCKSTEP} "
+                         "twin, where there is one, runs several in one process.")
+    return (["python", script, f"env.name={env}", f"density.model={model}", f"sac.total_frames={frames}", *seed_args,
+             f"logger.log_dir={out}", f"logger.exp_name={variant}", f"threads={threads}"]
             + PROTOCOL + VARIANTS[variant])
 
 
@@ -80,7 +96,7 @@ def _runs(out: Path, env: str):
     for variant in VARIANTS:
         for run in sorted((out / variant / env).glob("*_seed*")):
             model, seed = run.name.rsplit("_seed", 1)
-            if (run / "logs" / "scalars" / CURVES[0]).exists():
+            if seed.isdigit() and (run / "logs" / "scalars" / CURVES[0]).exists():  # not a lock-step group's folder
                 found.setdefault((variant, model), {})[int(seed)] = run
     return found
 
@@ -200,7 +216,8 @@ def main(argv=None) -> None:
     sub = p.add_subparsers(dest="what", required=True)
     c = sub.add_parser("command", help="print a run's command")
     c.add_argument("--variant", choices=list(VARIANTS), required=True)
-    c.add_argument("--seed", type=int, required=True)
+    c.add_argument("--seed", type=int, nargs="+", required=True, help="one seed; a +lockstep row takes several")
+    c.add_argument("--threads", type=int, default=1)
     c.add_argument("--model", default="made", choices=["made", "ebm"])
     c.add_argument("--frames", type=int, default=300_000)
     c.add_argument("--env", default="Hopper-v5")
@@ -211,7 +228,8 @@ def main(argv=None) -> None:
     r.add_argument("--results", default=str(ROOT / "benchmarks" / "results" / "ndi_hopper"))
     args = p.parse_args(argv)
     if args.what == "command":
-        print(shlex.join(command(args.variant, args.seed, args.out, args.env, args.model, args.frames)))
+        print(shlex.join(command(args.variant, args.seed, args.out, args.env, args.model, args.frames,
+                                  args.threads)))
     else:
         report(args)
 
