@@ -112,6 +112,37 @@ def _committed_curves(curves_dir: Path) -> dict[tuple[str, str, int], Path]:
     return found
 
 
+def _lockstep_twins(curves: dict, norm) -> list[str]:
+    """The lock-step equivalence check on this task: each ``+lockstep`` row against its single-run twin.
+
+    Per shared seed, the mean of its curve over the evaluations every run of both rows reached, and
+    the steps to 0.9; two-sided Welch and paired t-tests of the curve means.
+    """
+    from scipy import stats
+
+    lines = []
+    for (variant, model), lockstep in sorted(curves.items()):
+        twin = curves.get((variant.removesuffix(LOCKSTEP), model)) if variant.endswith(LOCKSTEP) else None
+        seeds = sorted(set(lockstep) & set(twin)) if twin else []
+        if len(seeds) < 2:
+            continue
+        steps = sorted(set.intersection(*(set(c) for c in [*(twin[s] for s in seeds), *(lockstep[s] for s in seeds)])))
+        if not steps:
+            continue
+        single_means = [sum(twin[s][k] for k in steps) / len(steps) for s in seeds]
+        lockstep_means = [sum(lockstep[s][k] for k in steps) / len(steps) for s in seeds]
+        to90 = [(next((k for k in sorted(c[s]) if norm(c[s][k]) >= 0.9), None)) for c in (twin, lockstep) for s in seeds]
+        welch = stats.ttest_ind(single_means, lockstep_means, equal_var=False).pvalue
+        paired = stats.ttest_rel(single_means, lockstep_means).pvalue
+        lines += ["", f"Lock-step twin ({variant}, {model} against {variant.removesuffix(LOCKSTEP)}): seeds "
+                  f"{', '.join(map(str, seeds))}, the {len(steps)} evaluations {steps[0]}-{steps[-1]} that every run "
+                  f"reached; curve means single {', '.join(f'{m:.0f}' for m in single_means)}, lock-step "
+                  f"{', '.join(f'{m:.0f}' for m in lockstep_means)} (Welch p = {welch:.2f}, paired p = {paired:.2f}); "
+                  "steps to 0.9 single " + ", ".join("not yet" if t is None else str(t) for t in to90[:len(seeds)])
+                  + ", lock-step " + ", ".join("not yet" if t is None else str(t) for t in to90[len(seeds):]) + "."]
+    return lines
+
+
 def report(args: argparse.Namespace) -> None:
     out, results = Path(args.out), Path(args.results)
     ref = reference_returns(args.env)
@@ -140,7 +171,9 @@ def report(args: argparse.Namespace) -> None:
                                 "ndi_hopper.py", threads=1)
     lines += ["", f"Normalised score = (R - {ref.random_mean:.0f}) / ({ref.expert_mean:.0f} - {ref.random_mean:.0f}), "
               "the shipped expert's and the uniform policy's returns. Each run: `examples/ndi_sac.py` with the "
-              f"overrides of its row (`{' '.join(PROTOCOL)}`, plus those in `curves/<run>/overrides.yaml`). "
+              f"overrides of its row (`{' '.join(PROTOCOL)}`, plus those in `curves/<run>/overrides.yaml`); "
+              "a `+lockstep` row's seeds ran together in one `examples/ndi_sac_lockstep.py` process (issue 20), "
+              "its twin's overrides, 1 thread. "
               "Runs ran two at a time, 1 thread each (at times beside the test suite or a third run); returns do not "
               "depend on the load. From 2026-12-18 a run that reached 0.9 was stopped 30k env steps later, to free "
               "its core for the next seed (on 2026-12-19 two were stopped 10k later, at the end of the session: "
@@ -166,6 +199,7 @@ def report(args: argparse.Namespace) -> None:
                      + ", ".join(f"{max(seeds[s].values()):.0f} ({norm(max(seeds[s].values())):.2f})" for s in sorted(seeds))
                      + " | " + ", ".join("not yet" if to90[s] is None else str(to90[s]) for s in sorted(seeds))
                      + " | " + ", ".join(f"{q_peak[(variant, model)][s]:.0f}" for s in sorted(seeds)) + " |")
+    lines += _lockstep_twins(curves, norm)
     lines += ["", "The paper's Table 9 for NDI on Hopper, " + PAPER_TABLE9_NOTE + ": "
               + ", ".join(f"NDI+{m.upper()} {v}" for m, v in PAPER_TABLE9.items())
               + ". Ours: one demonstration, to 0.9 of the expert's return.", "",
