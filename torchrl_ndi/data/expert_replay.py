@@ -78,7 +78,7 @@ class ExpertReplayMix:
 
     def sample(self) -> TensorDictBase:
         """``batch_size`` rows: the agent's first, then the expert's, with a boolean ``is_expert`` entry."""
-        agent = _agent_rows(self.replay_buffer, self.batch_size - self.expert_rows)
+        agent = sample_agent_rows(self.replay_buffer, self.batch_size - self.expert_rows)
         if self.expert_rows == 0:
             return agent
         return torch.cat([agent, self.expert.sample(agent.get("observation").device)], 0)
@@ -100,7 +100,7 @@ def expert_rows_per_batch(fraction: float, batch_size: int | None) -> int:
     return rows
 
 
-def _agent_rows(replay_buffer: ReplayBuffer, rows: int) -> TensorDictBase:
+def sample_agent_rows(replay_buffer: ReplayBuffer, rows: int) -> TensorDictBase:
     """``rows`` transitions sampled (and scored) by the agent's buffer, marked ``is_expert = False``."""
     with warnings.catch_warnings():  # the agent's share differs from the buffer's batch size on purpose
         warnings.filterwarnings("ignore", message="Got conflicting batch_sizes")
@@ -128,6 +128,21 @@ class ExpertRows:
 
     Keyword Args:
         rows: expert rows per batch.
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl_ndi.data import ExpertRows
+        >>> from torchrl_ndi.density import MADE
+        >>> from torchrl_ndi.transforms import DensityReward
+        >>> n, done = 20, torch.zeros(20, 1, dtype=torch.bool)
+        >>> demos = TensorDict(observation=torch.randn(n, 3), action=torch.randn(n, 1),
+        ...                    next=TensorDict(observation=torch.randn(n, 3), done=done, terminated=done,
+        ...                                    batch_size=[n]), batch_size=[n])
+        >>> rows = ExpertRows(demos, DensityReward(MADE(3, 1, hidden_sizes=(8, 8))), rows=4)
+        >>> batch = rows.sample(torch.device("cpu"), generator=torch.Generator().manual_seed(0))
+        >>> batch.shape, bool(batch["is_expert"].all()), batch["next", "reward"].shape
+        (torch.Size([4]), True, torch.Size([4, 1]))
     """
 
     def __init__(self, demonstrations: TensorDictBase, transform, *, rows: int) -> None:

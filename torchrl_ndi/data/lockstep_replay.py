@@ -11,7 +11,7 @@ from torchrl.data.replay_buffers.samplers import Sampler
 from torchrl.data.replay_buffers.storages import Storage
 from torchrl.envs.transforms import Compose
 
-from torchrl_ndi.data.expert_replay import ExpertRows, _agent_rows, expert_rows_per_batch
+from torchrl_ndi.data.expert_replay import ExpertRows, sample_agent_rows, expert_rows_per_batch
 
 __all__ = ["LockstepExpertReplayMix", "PerSeedSampler", "interleave_seeds", "make_lockstep_replay_buffer"]
 
@@ -221,7 +221,7 @@ class LockstepExpertReplayMix:
     def sample(self) -> TensorDictBase:
         """``[K, B]`` rows: seed ``k``'s in row ``k``, its agent rows first, then its expert rows (``is_expert``)."""
         k, agent_rows = self.num_seeds, self.batch_size - self.expert_rows
-        agent = _agent_rows(self.replay_buffer, k * agent_rows).reshape(k, agent_rows)
+        agent = sample_agent_rows(self.replay_buffer, k * agent_rows).reshape(k, agent_rows)
         if self.expert_rows == 0:
             return agent
         device = agent.get("observation").device
