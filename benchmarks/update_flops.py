@@ -141,6 +141,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--updates", type=int, default=30, help="updates per timed block")
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--note", default="", help="a line on the machine's load, written into the report")
     parser.add_argument("--out", type=Path, default=ROOT / "benchmarks" / "results" / "update_flops.md")
     args = parser.parse_args()
 
@@ -181,6 +182,7 @@ def main() -> None:
         + ", ".join(f"{d} {p / 1e9:.1f} GFLOP/s" for d, p in sorted(peaks.items())),
         "- bound: SB3's time per update / (the row's FLOPs per seed-update / peak): the most any arrangement "
         "of the row's arithmetic could gain over SB3's update at the peak rate",
+        *([f"- load: {args.note}"] if args.note else []),
         "",
         "| learner | MFLOP per seed-update | ms per seed-update (median) | runs | GFLOP/s | fraction of peak | "
         "speed-up over SB3 | bound |",
