@@ -168,7 +168,6 @@ class LockstepExpertReplayMix:
         >>> from tensordict import TensorDict
         >>> from torchrl_ndi.data import LockstepExpertReplayMix, interleave_seeds, make_lockstep_replay_buffer
         >>> def transitions(shape, seed):
-        ...     n = shape[-1]
         ...     done = torch.zeros(*shape, 1, dtype=torch.bool)
         ...     return TensorDict(observation=torch.full((*shape, 2), float(seed)), action=torch.zeros(*shape, 1),
         ...                       next=TensorDict(observation=torch.zeros(*shape, 2), reward=torch.zeros(*shape, 1),
