@@ -59,6 +59,11 @@ VARIANTS["expert-replay+off-support-relative+adaptive-critic"] = [*VARIANTS["exp
                                                                   "reward.critic=adaptive"]
 VARIANTS["expert-replay+off-support-relative+adaptive-critic+lambda-f-0.1"] = [
     *VARIANTS["expert-replay+off-support-relative+adaptive-critic"], "reward.lambda_f=0.1"]
+# plain NDI (no acceleration) with the tight MI critic at Table 7's too-large weight: the weight at which
+# the SAELBO stops ranking standing still above imperfect hopping (reward_policy_ranking.py --lambda-f,
+# benchmarks/results/reward_policy_ranking/Hopper-v5_made_saelbo.md)
+VARIANTS["off-support-relative+adaptive-critic+lambda-f-0.1"] = [*VARIANTS["off-support-relative"],
+                                                                 "reward.critic=adaptive", "reward.lambda_f=0.1"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
 # it the same way, and the pair of rows is the lock-step equivalence check on Hopper

@@ -11,13 +11,21 @@ scores every episode under each reward shape, and reports
   the quantity SAC's critic estimates from the start state, per policy;
 - the rank correlation (Spearman) of that value with the task's own return over episodes;
 - whether standing still is worth more than the expert's noisy variants that move forward
-  (the local optimum the Hopper runs of issue 15 ended in).
+  (the local optimum the Hopper runs of issue 15 ended in);
+- with ``--lambda-f``, the same values with the SAELBO's MI reward ``lambda_f * r_f`` added to the
+  default reward (robust shape, ``off_support`` absorbing reward), ``r_f`` computed on each policy's
+  own transitions with that policy's pooled occupancy as the marginals (the paper's "current
+  policy's state marginals"), for the fixed and the adaptive kernel critic: how large ``lambda_f``
+  must be before the objective stops preferring standing still;
+- the paper's literal protocol as the stable-baselines SAC it ran on sees it: ``log q`` floored, a
+  fall's bootstrap masked (worth 0 forever, no absorbing state; column ``log/masked``).
 
 Usage::
 
     python benchmarks/reward_policy_ranking.py --env Hopper-v5 --out benchmarks/results/reward_policy_ranking
     python benchmarks/reward_policy_ranking.py --model ebm --out benchmarks/results/reward_policy_ranking
     python benchmarks/reward_policy_ranking.py --smoothing 0.5 --out benchmarks/results/reward_policy_ranking
+    python benchmarks/reward_policy_ranking.py --lambda-f 0.005 0.1 1 --out benchmarks/results/reward_policy_ranking
 """
 from __future__ import annotations
 
@@ -36,10 +44,11 @@ from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_ndi.atomic_io import atomic_write_text
-from torchrl_ndi.data import perturb_pairs
+from torchrl_ndi.data import perturb_pairs, random_policy_transitions
+from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations, load_expert_policy
 from torchrl_ndi.training import fit_density, make_density_loss
-from torchrl_ndi.transforms import DensityRewardShape
+from torchrl_ndi.transforms import AdaptiveKernelCritic, DensityRewardShape, GaussianKernelCritic, MIReward
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sac_throughput import report_header  # noqa: E402
@@ -91,19 +100,20 @@ def rollouts(env_id: str, episodes: int, seed: int, max_steps: int = 1000) -> li
     for name, pol in _policies(env, expert, rng).items():
         for ep in range(episodes):
             obs, _ = env.reset(seed=seed + ep)
-            o, a, ret, fell = [], [], 0.0, False
+            o, a, nxt, ret, fell = [], [], [], 0.0, False
             for _ in range(max_steps):
                 act = np.asarray(pol(obs), dtype=np.float32)
                 o.append(obs.astype(np.float32))
                 a.append(act)
                 obs, r, term, trunc, _ = env.step(act)
+                nxt.append(obs.astype(np.float32))
                 ret += float(r)
                 if term or trunc:
                     fell = bool(term)
                     break
             o = torch.as_tensor(np.stack(o))
             out.append({"policy": name, "episode": ep, "return": ret, "length": len(o), "fell": fell,
-                        "obs": o, "action": torch.as_tensor(np.stack(a)), "expert_action": _expert_actions(expert, o)})
+                        "obs": o, "next_obs": torch.as_tensor(np.stack(nxt)), "action": torch.as_tensor(np.stack(a)), "expert_action": _expert_actions(expert, o)})
         log.info("%s: return %.0f", name, np.mean([e["return"] for e in out if e["policy"] == name]))
     return out
 
@@ -129,12 +139,40 @@ def fit(env_id: str, model: str, seed: int, smoothing: float = 0.0, copies: int 
     return loss.density.eval(), demos
 
 
-def shapes(density, demos) -> dict[str, DensityRewardShape]:
+#: the library's default reward (robust shape, off_support absorbing reward), to which the MI term is added
+DEFAULT_SHAPE = "robust/off_support"
+#: the paper's literal protocol: log q floored, a fall's bootstrap masked (no absorbing state)
+MASKED_SHAPE = "log/masked"
+
+
+def shapes(density, demos, random_transitions) -> dict[str, DensityRewardShape]:
     out = {}
     for kind in ("robust", "log"):
         for absorbing in ("floor", "perturbed"):
             out[f"{kind}/{absorbing}"] = DensityRewardShape.from_demonstrations(
                 density, demos, kind=kind, absorbing=absorbing, seed=0)
+    out[DEFAULT_SHAPE] = DensityRewardShape.from_demonstrations(
+        density, demos, absorbing="off_support", random_transitions=random_transitions, seed=0)
+    out[MASKED_SHAPE] = out["log/floor"]  # the same rewards; value() charges no tail for it
+    return out
+
+
+def mi_terms(eps: list[dict], critic_kind: str, obs_dim: int, gamma: float, marginal_samples: int,
+             seed: int) -> list[torch.Tensor]:
+    """``r_f`` (``lambda_f = 1``) of every episode's transitions, the marginals drawn from the
+    pooled transitions of the episode's own policy (its occupancy), ``marginal_samples`` of them."""
+    g = torch.Generator().manual_seed(seed)
+    out: list[torch.Tensor | None] = [None] * len(eps)
+    for name in dict.fromkeys(e["policy"] for e in eps):
+        idx = [i for i, e in enumerate(eps) if e["policy"] == name]
+        pooled_s = torch.cat([eps[i]["obs"] for i in idx])
+        pooled_n = torch.cat([eps[i]["next_obs"] for i in idx])
+        pick = torch.randperm(pooled_s.shape[0], generator=g)[:marginal_samples]
+        critic = GaussianKernelCritic(obs_dim) if critic_kind == "fixed" else AdaptiveKernelCritic(obs_dim)
+        mi = MIReward(critic, lambda_f=1.0, gamma=gamma)
+        for i in idx:
+            out[i] = mi.reward(eps[i]["obs"], eps[i]["next_obs"], marginal_states=pooled_s[pick],
+                               marginal_next_states=pooled_n[pick]).reshape(-1)
     return out
 
 
@@ -146,6 +184,26 @@ def value(r: torch.Tensor, fell: bool, absorbing: float, gamma: float) -> float:
     return v
 
 
+def _value_table(rows: dict, names: list[str], policies: list[str], eps: list[dict], *,
+                 expert_actions: bool = False, mi: dict | None = None) -> list[str]:
+    """One markdown row per policy: its episodes' medians of return, length, falls and each value."""
+    extra = ["robust, expert actions (per step)"] if expert_actions else [f"r_f {c} (per step)" for c in mi or {}]
+    lines = ["| policy | task return | length | fell | " + " | ".join(f"{s} value (per step)" for s in names)
+             + "".join(f" | {x}" for x in extra) + " |",
+             "|---|---|---|---|" + "---|" * (len(names) + len(extra))]
+    for name in policies:
+        idx = [i for i, e in enumerate(eps) if e["policy"] == name]
+        cells = [f"{np.median([rows[s]['values'][i] for i in idx]):.0f} ({np.median([rows[s]['step'][i] for i in idx]):.2f})"
+                 for s in names]
+        if expert_actions:
+            cells.append(f"{np.median([rows['robust/floor']['step_expert_action'][i] for i in idx]):.2f}")
+        cells += [f"{np.median([float(mi[c][i].mean()) for i in idx]):.2f}" for c in mi or {}]
+        lines.append(f"| {name} | {np.median([eps[i]['return'] for i in idx]):.0f} | "
+                     f"{np.median([eps[i]['length'] for i in idx]):.0f} | {sum(eps[i]['fell'] for i in idx)}/{len(idx)} | "
+                     + " | ".join(cells) + " |")
+    return lines
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--env", default="Hopper-v5")
@@ -155,19 +213,35 @@ def main(argv=None) -> None:
     p.add_argument("--gamma", type=float, default=0.99)
     p.add_argument("--smoothing", type=float, default=0.0,
                    help="fit the density to noisy copies of the pairs (noise in expert stds); 0 = the pairs")
+    p.add_argument("--lambda-f", type=float, nargs="*", default=[],
+                   help="add the SAELBO's MI reward at these weights (fixed and adaptive critics) to the default reward")
+    p.add_argument("--marginal-samples", type=int, default=1000,
+                   help="transitions of a policy's pooled occupancy that stand for its marginals in r_f")
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     torch.set_num_threads(1)
     density, demos = fit(args.env, args.model, args.seed, args.smoothing)
     eps = rollouts(args.env, args.episodes, 1000 + args.seed)
+    random_transitions = random_policy_transitions(make_env(args.env), seed=args.seed)
     rows = {}
     with torch.no_grad():
         log_q = [density.log_prob(e["obs"], e["action"]).reshape(-1) for e in eps]
         log_q_expert_action = [density.log_prob(e["obs"], e["expert_action"]).reshape(-1) for e in eps]
-    for sname, shape in shapes(density, demos).items():
-        vals = [value(shape(lq), e["fell"], shape.absorbing, args.gamma) for lq, e in zip(log_q, eps)]
-        step = [float(shape(lq).mean()) for lq in log_q]
+    all_shapes = shapes(density, demos, random_transitions)
+    mi = {c: mi_terms(eps, c, demos["observation"].shape[-1], args.gamma, args.marginal_samples, args.seed)
+          for c in (("fixed", "adaptive") if args.lambda_f else ())}
+    for critic, lam in ((c, lam) for c in mi for lam in args.lambda_f):
+        all_shapes[f"{DEFAULT_SHAPE}+{critic} MI {lam:g}"] = (all_shapes[DEFAULT_SHAPE], critic, lam)
+    for sname, shape in all_shapes.items():
+        if isinstance(shape, tuple):  # the default reward plus lambda_f r_f
+            shape, critic, lam = shape
+            r_eps = [shape(lq) + lam * rf for lq, rf in zip(log_q, mi[critic])]
+        else:
+            r_eps = [shape(lq) for lq in log_q]
+        tail = 0.0 if sname == MASKED_SHAPE else shape.absorbing
+        vals = [value(r, e["fell"], tail, args.gamma) for r, e in zip(r_eps, eps)]
+        step = [float(r.mean()) for r in r_eps]
         rho = spearmanr([e["return"] for e in eps], vals).statistic
         step_ea = [float(shape(lq).mean()) for lq in log_q_expert_action]
         rows[sname] = {"spearman": float(rho), "values": vals, "step": step, "step_expert_action": step_ea,
@@ -175,23 +249,21 @@ def main(argv=None) -> None:
     policies = list(dict.fromkeys(e["policy"] for e in eps))
     _, _, header = report_header("Imitation value of whole policies against the task's return",
                                  "reward_policy_ranking.py", threads=1)
+    base = [s for s in rows if "MI" not in s]
     lines = header + ["",
              f"{args.env}, density {args.model} on 1 demonstration (seed {args.seed}"
              + (f", fitted to 10 copies with noise {args.smoothing} expert std" if args.smoothing else "")
              + f"), {args.episodes} episodes per policy, gamma {args.gamma}. Value: discounted imitation return "
-             "from the start state, the fall's absorbing tail included. Per step: mean reward per transition. "
-             "Expert actions: the robust reward per step of the visited states with the expert's own action.", "",
-             "| policy | task return | length | fell | " + " | ".join(f"{s} value (per step)" for s in rows)
-             + " | robust, expert actions (per step) |",
-             "|---|---|---|---|" + "---|" * (len(rows) + 1)]
-    for name in policies:
-        idx = [i for i, e in enumerate(eps) if e["policy"] == name]
-        cells = [f"{np.median([rows[s]['values'][i] for i in idx]):.0f} ({np.median([rows[s]['step'][i] for i in idx]):.2f})"
-                 for s in rows]
-        ea = np.median([rows["robust/floor"]["step_expert_action"][i] for i in idx])
-        lines.append(f"| {name} | {np.median([eps[i]['return'] for i in idx]):.0f} | "
-                     f"{np.median([eps[i]['length'] for i in idx]):.0f} | {sum(eps[i]['fell'] for i in idx)}/{len(idx)} | "
-                     + " | ".join(cells) + f" | {ea:.2f} |")
+             "from the start state, the fall's absorbing tail included (`log/masked`: the paper's literal "
+             "protocol, the fall's bootstrap masked, no tail). Per step: mean reward per transition. "
+             "Expert actions: the robust reward per step of the visited states with the expert's own action.", ""]
+    lines += _value_table(rows, base, policies, eps, expert_actions=True)
+    if mi:
+        lines += ["", f"With the SAELBO's MI reward: the default reward ({DEFAULT_SHAPE}) plus `lambda_f * r_f`, "
+                  f"`r_f` on each policy's own transitions, its marginals {args.marginal_samples} transitions of "
+                  "the policy's pooled episodes; `r_f` per step is its mean over the policy's transitions "
+                  "(lambda_f = 1).", ""]
+        lines += _value_table(rows, [s for s in rows if "MI" in s], policies, eps, mi=mi)
     lines += ["", "Medians over episodes. Spearman rank correlation of value with task return, all episodes:", ""]
     lines += [f"- {s}: {r['spearman']:.3f}" for s, r in rows.items()]
     lines += ["", "Policies ranked by median value (best first):", ""]
@@ -199,10 +271,12 @@ def main(argv=None) -> None:
         med = {n: np.median([r["values"][i] for i, e in enumerate(eps) if e["policy"] == n]) for n in policies}
         lines.append(f"- {sname}: " + " > ".join(sorted(med, key=med.get, reverse=True)))
     args.out.mkdir(parents=True, exist_ok=True)
-    name = f"{args.env}_{args.model}" + (f"_smoothing{args.smoothing}" if args.smoothing else "")
+    name = (f"{args.env}_{args.model}" + (f"_smoothing{args.smoothing}" if args.smoothing else "")
+            + ("_saelbo" if args.lambda_f else ""))
     atomic_write_text("\n".join(lines) + "\n", args.out / f"{name}.md")
-    atomic_write_text(json.dumps({"episodes": [{k: v for k, v in e.items() if k not in ("obs", "action", "expert_action")}
+    atomic_write_text(json.dumps({"episodes": [{k: v for k, v in e.items() if k not in ("obs", "next_obs", "action", "expert_action")}
                                                for e in eps],
+                                  "mi_per_step": {c: [float(t.mean()) for t in v] for c, v in mi.items()},
                                   "shapes": {s: {k: v for k, v in r.items()} for s, r in rows.items()}}, indent=1),
                       args.out / f"{name}.json")
     log.info("\n".join(lines))
