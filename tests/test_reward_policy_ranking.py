@@ -1,0 +1,40 @@
+"""benchmarks/reward_policy_ranking.py: the SAELBO's MI term sees a collapsed occupancy; a masked fall has no tail."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+import reward_policy_ranking as rpr  # noqa: E402
+
+
+def _episodes(policy: str, states: torch.Tensor, episodes: int = 2) -> list[dict]:
+    n = states.shape[0] // episodes
+    return [{"policy": policy, "obs": states[i * n:(i + 1) * n - 1], "next_obs": states[i * n + 1:(i + 1) * n]}
+            for i in range(episodes)]
+
+
+@pytest.mark.parametrize("critic", ["fixed", "adaptive"])
+def test_mi_term_pays_a_spreading_occupancy_more_than_one_that_jitters_in_place(critic):
+    g = torch.Generator().manual_seed(0)
+    # a smooth walk that ranges far (each state predicts the next) and a jitter around one point
+    walk = torch.cumsum(0.3 * torch.randn(800, 4, generator=g), 0)
+    jitter = 0.01 * torch.randn(800, 4, generator=g)
+    eps = _episodes("walk", walk) + _episodes("jitter", jitter)
+    r_f = rpr.mi_terms(eps, critic, obs_dim=4, gamma=0.99, marginal_samples=300, seed=0)
+    walk_mean = torch.cat(r_f[:2]).mean()
+    jitter_mean = torch.cat(r_f[2:]).mean()
+    assert all(r.shape == (399,) for r in r_f)
+    assert walk_mean > jitter_mean + 0.5, (walk_mean, jitter_mean)
+
+
+def test_a_masked_fall_is_worth_nothing_after_it_and_an_absorbing_one_its_tail():
+    r = torch.full((10,), -1.0)
+    masked = rpr.value(r, fell=True, absorbing=0.0, gamma=0.9)
+    absorbing = rpr.value(r, fell=True, absorbing=-2.0, gamma=0.9)
+    assert masked == pytest.approx(-(1 - 0.9**10) / 0.1)
+    assert absorbing == pytest.approx(masked - 2.0 * 0.9**10 / 0.1)
+    assert rpr.value(r, fell=False, absorbing=-2.0, gamma=0.9) == pytest.approx(masked)
