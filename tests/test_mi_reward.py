@@ -266,3 +266,64 @@ def test_mi_reward_adapts_its_critic_to_the_written_transitions_only():
     assert (t.critic.bandwidth, t.critic.offset) == fitted
     with pytest.raises(ValueError, match="M >= 2"):
         t.critic.adapt(s[:1], s[:1])
+
+
+def _transitions(states: torch.Tensor, next_states: torch.Tensor) -> TensorDict:
+    n = states.shape[0]
+    return TensorDict(observation=states, next=TensorDict(observation=next_states, reward=torch.zeros(n, 1),
+                                                          batch_size=[n]), batch_size=[n])
+
+
+@pytest.mark.parametrize("adaptive", [False, True])
+def test_own_marginals_charge_a_frozen_policy_the_least_whatever_the_training_memory(adaptive):
+    from torchrl_ndi.transforms import AdaptiveKernelCritic
+
+    g = torch.Generator().manual_seed(0)
+    critic = AdaptiveKernelCritic(3) if adaptive else GaussianKernelCritic(3)
+    t = MIReward(critic, lambda_f=1.0, gamma=0.99)
+    walk = torch.cumsum(0.3 * torch.randn(400, 3, generator=g), 0)  # the training policy: spread, predictable
+    t.on_write(_transitions(walk[:-1], walk[1:]))
+    memory = t._memory_states.clone()
+    fitted = (critic.bandwidth, critic.offset)
+    frozen = _transitions(torch.ones(100, 3), torch.ones(100, 3))
+    against_memory = t(frozen.clone())["next", "reward"]
+    with t.own_marginals():
+        own = t(frozen.clone())["next", "reward"]
+    # against the spread memory, staying put is the most predictable transition there is and the
+    # memory is not crowded around it; by its own occupancy it is the most crowded: -gamma per step
+    assert float(own.mean()) == pytest.approx(-0.99, abs=1e-4)
+    assert float(against_memory.mean()) > float(own.mean()) + 1.0
+    assert t.marginals.value == "recent" and torch.equal(t._memory_states, memory)
+    assert (critic.bandwidth, critic.offset) == fitted
+
+
+def test_evaluation_scores_the_mi_term_by_the_evaluated_episodes_own_occupancy():
+    from torchrl.envs import EnvBase
+
+    from torchrl_ndi.training import evaluate_policy
+
+    class Frozen(EnvBase):  # the observation never changes, whatever the action
+        def __init__(self):
+            super().__init__(batch_size=[])
+            from torchrl.data import Bounded, Composite, Unbounded
+            self.observation_spec = Composite(observation=Unbounded(shape=(3,)))
+            self.action_spec = Bounded(-1.0, 1.0, shape=(1,))
+            self.reward_spec = Unbounded(shape=(1,))
+
+        def _reset(self, td):
+            return TensorDict(observation=torch.ones(3), done=torch.zeros(1, dtype=torch.bool),
+                              terminated=torch.zeros(1, dtype=torch.bool))
+
+        def _step(self, td):
+            return TensorDict(observation=torch.ones(3), reward=torch.zeros(1), done=torch.zeros(1, dtype=torch.bool),
+                              terminated=torch.zeros(1, dtype=torch.bool))
+
+        def _set_seed(self, seed):
+            pass
+
+    g = torch.Generator().manual_seed(1)
+    t = MIReward(GaussianKernelCritic(3), lambda_f=1.0, gamma=0.99)
+    walk = torch.cumsum(0.3 * torch.randn(400, 3, generator=g), 0)
+    t.on_write(_transitions(walk[:-1], walk[1:]))
+    result = evaluate_policy(Frozen(), None, num_episodes=2, max_steps=20, imitation_reward=t)
+    assert result.imitation_returns.tolist() == pytest.approx([-0.99 * 20, -0.99 * 20], abs=1e-3)

@@ -1,6 +1,7 @@
 """Deterministic evaluation of a policy on the true environment reward."""
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 
 import torch
@@ -9,6 +10,7 @@ from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_ndi.transforms.absorbing import AbsorbingStateReward
+from torchrl_ndi.transforms.mi_reward import MIReward
 
 __all__ = ["EvaluationResult", "evaluate_policy"]
 
@@ -41,10 +43,13 @@ class EvaluationResult:
         return self.returns.std(unbiased=False).item()
 
 
+def _parts(transform) -> list:
+    return list(transform) if hasattr(transform, "__iter__") else [transform]
+
+
 def _absorbing_part(transform):
     """The :class:`~torchrl_ndi.transforms.AbsorbingStateReward` of a reward transform, if any."""
-    parts = list(transform) if hasattr(transform, "__iter__") else [transform]
-    return next((t for t in parts if isinstance(t, AbsorbingStateReward)), None)
+    return next((t for t in _parts(transform) if isinstance(t, AbsorbingStateReward)), None)
 
 
 @torch.no_grad()
@@ -68,7 +73,8 @@ def evaluate_policy(
         max_steps: step limit of each episode.
         imitation_reward: optional transform (e.g. ``Compose(DensityReward, MIReward)``)
             applied to a copy of the episodes (all together) to score each under the
-            imitation reward.
+            imitation reward; its MI reward's marginals are those episodes
+            (:meth:`~torchrl_ndi.transforms.MIReward.own_marginals`).
         exploration_type: defaults to ``DETERMINISTIC`` (the squashed mean action).
     """
     if num_episodes < 1:
@@ -81,9 +87,14 @@ def evaluate_policy(
             lengths.append(rollout.shape[0])
             rollouts.append(rollout)
     if imitation_reward is not None:
-        # all episodes scored together: batch-estimated terms (the MI reward's marginals) see
-        # every visited state, and a one-step episode is not a batch of one
-        scored = imitation_reward(torch.cat(rollouts, 0).clone())["next", "reward"].reshape(-1)
+        # all episodes scored together, the MI reward's marginals drawn from them (the evaluated
+        # policy's own occupancy, not the training memory): every visited state counts, and a
+        # one-step episode is not a batch of one
+        with contextlib.ExitStack() as stack:
+            for part in _parts(imitation_reward):
+                if isinstance(part, MIReward):
+                    stack.enter_context(part.own_marginals())
+            scored = imitation_reward(torch.cat(rollouts, 0).clone())["next", "reward"].reshape(-1)
         imitation = [chunk.sum().item() for chunk in torch.split(scored, lengths)]
         absorbing = _absorbing_part(imitation_reward)
         if absorbing is not None:

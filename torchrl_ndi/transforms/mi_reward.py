@@ -1,7 +1,9 @@
 """The mutual-information reward ``r_f`` of the SAELBO (NDI, Theorem 2) as a TorchRL transform."""
 from __future__ import annotations
 
+import contextlib
 import math
+from collections.abc import Iterator
 from enum import Enum
 
 import torch
@@ -275,6 +277,45 @@ class MIReward(RewardTermTransform):
             return self._term(states, next_states, **marginals)
         finally:
             self.critic.bandwidth, self.critic.offset, self.critic.bound = kept
+
+    @contextlib.contextmanager
+    def own_marginals(self) -> Iterator[MIReward]:
+        """Within it, a scored batch is its own marginals (``MIMarginals.BATCH``): for scoring whole
+        episodes of one policy (an evaluation), as the SAELBO scores a policy, by its own occupancy.
+
+        Outside it the marginals are the recent-transition memory: the *training* policy's,
+        which a deterministic evaluation policy does not share. Scored against them, a policy that
+        freezes in one state earns the critic's largest joint term ``gamma f(s, s)`` at every step
+        and is charged little for crowding (the memory's states are spread), so the MI term paid a
+        frozen policy most (measured on Hopper-v5 with the adaptive critic at ``lambda_f = 0.1``:
+        about ``+0.44`` a step, where its own marginals give it ``-lambda_f gamma``, the least).
+        The memory is neither read nor written, and an
+        :class:`~torchrl_ndi.transforms.AdaptiveKernelCritic`'s bandwidth and offset, fitted to the
+        scored batch inside, are restored on leaving.
+
+        Examples:
+            >>> import torch
+            >>> from tensordict import TensorDict
+            >>> from torchrl_ndi.transforms import AdaptiveKernelCritic, MIReward
+            >>> t = MIReward(AdaptiveKernelCritic(3), lambda_f=1.0)
+            >>> frozen = TensorDict(observation=torch.ones(50, 3),
+            ...                     next=TensorDict(observation=torch.ones(50, 3), reward=torch.zeros(50, 1),
+            ...                                     batch_size=[50]), batch_size=[50])
+            >>> with t.own_marginals():
+            ...     r = t(frozen.clone())["next", "reward"]
+            >>> round(float(r.mean()), 2)  # -gamma: a collapsed occupancy earns the least
+            -0.99
+        """
+        kept_marginals = self.marginals
+        kept_critic = ((self.critic.bandwidth, self.critic.offset, self.critic.bound)
+                       if isinstance(self.critic, AdaptiveKernelCritic) else None)
+        self.marginals = MIMarginals.BATCH
+        try:
+            yield self
+        finally:
+            self.marginals = kept_marginals
+            if kept_critic is not None:
+                self.critic.bandwidth, self.critic.offset, self.critic.bound = kept_critic
 
     def _memory_marginals(self, sampled: bool = False) -> dict:
         n = self._memory_states.shape[0]
