@@ -1,0 +1,114 @@
+"""Where a trained imitator ends up, and what its own run's density reward pays it there.
+
+Rolls out a run folder's saved policy (deterministic) on its task and reports, beside the expert's
+demonstration: the run's density reward per step (the default robust shape and ``off_support``
+absorbing reward, fitted as the run fits it, on the run's own ``density.pt``), ``log q``, and the
+policy's late state (mean of the last ``--tail`` steps) in expert standard deviations per
+coordinate, with its spread there and the nearest expert state. A policy frozen in one pose
+(Hopper's standing still, issue 15) shows as a late spread of 0 and tells which coordinates
+the density lets it get away with.
+
+Usage::
+
+    python benchmarks/policy_pose.py /root/runs/ndi_hopper/<row>/Hopper-v5/made_seed0 \\
+        --out benchmarks/results/ndi_hopper/policy_pose_<row>_made_seed0.md
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import ExplorationType, set_exploration_type
+
+from torchrl_ndi.atomic_io import atomic_write_text
+from torchrl_ndi.data import random_policy_transitions
+from torchrl_ndi.density.serialization import load_density
+from torchrl_ndi.envs import make_env
+from torchrl_ndi.experts import expert_demonstrations
+from torchrl_ndi.training import load_policy
+from torchrl_ndi.transforms import DensityRewardShape
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from sac_throughput import report_header  # noqa: E402
+
+
+@torch.no_grad()
+def rollout(actor, env_id: str, seed: int, max_steps: int) -> tuple[torch.Tensor, torch.Tensor, float]:
+    env = gym.make(env_id)
+    obs, _ = env.reset(seed=seed)
+    states, actions, ret = [], [], 0.0
+    for _ in range(max_steps):
+        with set_exploration_type(ExplorationType.DETERMINISTIC):
+            act = actor(TensorDict(observation=torch.as_tensor(obs, dtype=torch.float32), batch_size=[]))["action"]
+        states.append(torch.as_tensor(obs, dtype=torch.float32))
+        actions.append(act)
+        obs, r, term, trunc, _ = env.step(act.numpy())
+        ret += float(r)
+        if term or trunc:
+            break
+    return torch.stack(states), torch.stack(actions), ret
+
+
+def _row(values: torch.Tensor) -> str:
+    return " | ".join(f"{float(v):.2f}" for v in values)
+
+
+def main(argv=None) -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("run", type=Path, help="a run folder of examples/ndi_sac.py (best_policy.pt, density.pt)")
+    p.add_argument("--which", default="best", choices=["best", "final"])
+    p.add_argument("--seed", type=int, default=5, help="the rollout's env seed")
+    p.add_argument("--max-steps", type=int, default=1000)
+    p.add_argument("--tail", type=int, default=100, help="late state: the mean of this many last steps")
+    p.add_argument("--demo-seed", type=int, default=0, help="the run's demonstration seed (its `seed`)")
+    p.add_argument("--out", type=Path, required=True)
+    args = p.parse_args(argv)
+    torch.set_num_threads(1)
+    actor, record, env_id = load_policy(args.run, which=args.which)
+    density = load_density(args.run / "density.pt").eval()
+    demos = expert_demonstrations(env_id, num_trajectories=1, seed=args.demo_seed)
+    shape = DensityRewardShape.from_demonstrations(
+        density, demos, absorbing="off_support", seed=0,
+        random_transitions=random_policy_transitions(make_env(env_id), seed=args.demo_seed))
+    states, actions, ret = rollout(actor, env_id, args.seed, args.max_steps)
+    with torch.no_grad():
+        log_q = density.log_prob(states, actions).reshape(-1)
+        log_q_expert = density.log_prob(demos["observation"], demos["action"]).reshape(-1)
+    expert_obs = demos["observation"]
+    mu, sd = expert_obs.mean(0), expert_obs.std(0).clamp_min(1e-8)
+    late = states[-args.tail:]
+    z_late = (late.mean(0) - mu) / sd
+    nearest = int((((expert_obs - late.mean(0)) / sd) ** 2).sum(-1).argmin())
+    _, _, header = report_header("A trained imitator's pose and its density reward", "policy_pose.py", threads=1)
+    dims = " | ".join(str(i) for i in range(states.shape[-1]))
+    lines = header + [
+        "",
+        f"Run `{args.run}` ({args.which} policy: {', '.join(f'{k} {v}' for k, v in record.items() if k != 'actor')}), "
+        f"{env_id}, one deterministic episode (env seed {args.seed}): {states.shape[0]} steps, return {ret:.0f}.",
+        "",
+        "| pairs | density reward, median per step | log q, median |",
+        "|---|---|---|",
+        f"| the policy's | {float(shape(log_q).median()):.3f} | {float(log_q.median()):.2f} |",
+        f"| the expert's demonstration | {float(shape(log_q_expert).median()):.3f} | {float(log_q_expert.median()):.2f} |",
+        "",
+        f"Observation coordinates in expert standard deviations from the expert's mean (last {args.tail} steps):",
+        "",
+        f"| | {dims} |",
+        "|---|" + "---|" * states.shape[-1],
+        f"| policy's late state | {_row(z_late)} |",
+        f"| its spread (std) | {_row(late.std(0) / sd)} |",
+        f"| nearest expert state (step {nearest}) | {_row((expert_obs[nearest] - mu) / sd)} |",
+        "",
+        f"Late action: {_row(actions[-args.tail:].mean(0))}; the expert's at step {nearest}: "
+        f"{_row(demos['action'][nearest])}.",
+    ]
+    atomic_write_text("\n".join(lines) + "\n", args.out)
+    print("\n".join(lines))
+
+
+if __name__ == "__main__":
+    main()
