@@ -267,14 +267,21 @@ class MIReward(RewardTermTransform):
                              f"and {tuple(next_states.shape)}.")
         marginals = {} if marginal_states is None else {"marginal_states": marginal_states,
                                                         "marginal_next_states": marginal_next_states}
-        if not isinstance(self.critic, AdaptiveKernelCritic):
-            return self._term(states, next_states, **marginals)
-        kept = self.critic.bandwidth, self.critic.offset, self.critic.bound
-        try:
-            if marginals:
+        with self._critic_restored():
+            if marginals and isinstance(self.critic, AdaptiveKernelCritic):
                 self._adapt(marginal_states, marginal_next_states,
                             self._standardization(marginal_states, marginal_next_states, {}))
             return self._term(states, next_states, **marginals)
+
+    @contextlib.contextmanager
+    def _critic_restored(self) -> Iterator[None]:
+        """An :class:`~torchrl_ndi.transforms.AdaptiveKernelCritic`'s fit is put back on leaving."""
+        if not isinstance(self.critic, AdaptiveKernelCritic):
+            yield
+            return
+        kept = self.critic.bandwidth, self.critic.offset, self.critic.bound
+        try:
+            yield
         finally:
             self.critic.bandwidth, self.critic.offset, self.critic.bound = kept
 
@@ -307,15 +314,12 @@ class MIReward(RewardTermTransform):
             -0.99
         """
         kept_marginals = self.marginals
-        kept_critic = ((self.critic.bandwidth, self.critic.offset, self.critic.bound)
-                       if isinstance(self.critic, AdaptiveKernelCritic) else None)
         self.marginals = MIMarginals.BATCH
         try:
-            yield self
+            with self._critic_restored():
+                yield self
         finally:
             self.marginals = kept_marginals
-            if kept_critic is not None:
-                self.critic.bandwidth, self.critic.offset, self.critic.bound = kept_critic
 
     def _memory_marginals(self, sampled: bool = False) -> dict:
         n = self._memory_states.shape[0]
