@@ -21,9 +21,12 @@ as they got; the table says so. The table reads the curves already committed und
 from __future__ import annotations
 
 import argparse
+import math
 import shlex
 import sys
 from pathlib import Path
+
+import gymnasium as gym
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -172,6 +175,10 @@ def report(args: argparse.Namespace) -> None:
     def norm(r: float) -> float:
         return (r - ref.random_mean) / (ref.expert_mean - ref.random_mean)
 
+    hopper = args.env.startswith("Hopper")
+    act_dim = int(gym.make(args.env).action_space.shape[0])
+    entropy_cap = act_dim * math.log(2)  # the entropy of the uniform policy on [-1, 1]^act_dim
+
     _, _, lines = report_header(f"NDI on {args.env} from one demonstration: plain and accelerated (issue 15)",
                                 "ndi_hopper.py", threads=1)
     lines += ["", f"Normalised score = (R - {ref.random_mean:.0f}) / ({ref.expert_mean:.0f} - {ref.random_mean:.0f}), "
@@ -182,16 +189,19 @@ def report(args: argparse.Namespace) -> None:
               "Runs ran two at a time, 1 thread each (at times beside the test suite or a third run); returns do not "
               "depend on the load. From 2026-12-18 a run that reached 0.9 was stopped 30k env steps later, to free "
               "its core for the next seed (on 2026-12-19 two were stopped 10k later, at the end of the session: "
-              "expert-replay+off-support-relative ebm seed 2 and made seed 1). A return near 1000 with a small spread is the hopper standing still "
-              "(its healthy bonus alone).", "",
+              "expert-replay+off-support-relative ebm seed 2 and made seed 1)."
+              + (" A return near 1000 with a small spread is the hopper standing still (its healthy bonus alone)."
+                 if hopper else ""), "",
               "Peak Q: the run's largest value estimate Q(s, pi(s)), read as minus SAC's actor loss "
               "(alpha log pi - Q). Every NDI reward is <= 0 (plus at most 0.005 of MI term) and the entropy "
-              "bonus -alpha log pi averages at most alpha log 8 on Hopper's [-1, 1]^3 actions, so a true "
-              "soft value is at most about (0.005 + 2.08 alpha) / (1 - gamma), 210 alpha at gamma 0.99 "
+              f"bonus -alpha log pi averages at most alpha log {2 ** act_dim} on {args.env}'s [-1, 1]^{act_dim} "
+              f"actions, so a true soft value is at most about (0.005 + {entropy_cap:.2f} alpha) / (1 - gamma), "
+              f"{entropy_cap / 0.01:.0f} alpha at gamma 0.99 "
               "(each run's temperature: curves/<run>/train/alpha.csv). Rows in relative absorbing form "
               "(off-support-relative) measure every reward from the absorbing reward r_abs, which shifts "
-              "every value, and the bound, by -r_abs / (1 - gamma): about 190 for MADE on Hopper-v5 "
-              "(r_abs about -1.9, run folder's reward_diagnostic.md). The lambda-f-0.1 row weighs the MI "
+              "every value, and the bound, by -r_abs / (1 - gamma)"
+              + (": about 190 for MADE on Hopper-v5 (r_abs about -1.9," if hopper else " (r_abs:")
+              + " run folder's reward_diagnostic.md). The lambda-f-0.1 row weighs the MI "
               "term 20 times more (lambda_f 0.1 instead of 0.005), which scales the bound's MI part alike.", "",
               "| row | seeds | last step | last return per seed | best return per seed | steps to 0.9 per seed "
               "| peak Q per seed |",
@@ -205,10 +215,11 @@ def report(args: argparse.Namespace) -> None:
                      + " | " + ", ".join("not yet" if to90[s] is None else str(to90[s]) for s in sorted(seeds))
                      + " | " + ", ".join(f"{q_peak[(variant, model)][s]:.0f}" for s in sorted(seeds)) + " |")
     lines += _lockstep_twins(curves, norm)
-    lines += ["", "The paper's Table 9 for NDI on Hopper, " + PAPER_TABLE9_NOTE + ": "
-              + ", ".join(f"NDI+{m.upper()} {v}" for m, v in PAPER_TABLE9.items())
-              + ". Ours: one demonstration, to 0.9 of the expert's return.", "",
-              "## Curves (return at each evaluation)", ""]
+    if hopper:
+        lines += ["", "The paper's Table 9 for NDI on Hopper, " + PAPER_TABLE9_NOTE + ": "
+                  + ", ".join(f"NDI+{m.upper()} {v}" for m, v in PAPER_TABLE9.items())
+                  + ". Ours: one demonstration, to 0.9 of the expert's return."]
+    lines += ["", "## Curves (return at each evaluation)", ""]
     steps = sorted({k for seeds in curves.values() for c in seeds.values() for k in c})
     names = [(v, m, s) for (v, m), seeds in sorted(curves.items()) for s in sorted(seeds)]
     lines += ["| env steps | " + " | ".join(f"{v} {m} s{s}" for v, m, s in names) + " |",
