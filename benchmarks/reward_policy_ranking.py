@@ -157,10 +157,17 @@ def shapes(density, demos, random_transitions) -> dict[str, DensityRewardShape]:
     return out
 
 
+#: MI critics: the library's fixed and adaptive kernels (states in the marginals' own units), and the
+#: fixed kernel with states in the expert's units (``standardization="critic"``), which sees how far a
+#: policy's occupancy spreads in absolute terms where the marginals' units make the estimate scale-free
+MI_CRITICS = ("fixed", "adaptive", "fixed-expert-units")
+
+
 def mi_terms(eps: list[dict], critic_kind: str, obs_dim: int, gamma: float, marginal_samples: int,
-             seed: int) -> list[torch.Tensor]:
+             seed: int, expert_states: torch.Tensor | None = None) -> list[torch.Tensor]:
     """``r_f`` (``lambda_f = 1``) of every episode's transitions, the marginals drawn from the
-    pooled transitions of the episode's own policy (its occupancy), ``marginal_samples`` of them."""
+    pooled transitions of the episode's own policy (its occupancy), ``marginal_samples`` of them;
+    ``fixed-expert-units`` standardises states by ``expert_states``."""
     g = torch.Generator().manual_seed(seed)
     out: list[torch.Tensor | None] = [None] * len(eps)
     for name in dict.fromkeys(e["policy"] for e in eps):
@@ -168,8 +175,11 @@ def mi_terms(eps: list[dict], critic_kind: str, obs_dim: int, gamma: float, marg
         pooled_s = torch.cat([eps[i]["obs"] for i in idx])
         pooled_n = torch.cat([eps[i]["next_obs"] for i in idx])
         pick = torch.randperm(pooled_s.shape[0], generator=g)[:marginal_samples]
-        critic = GaussianKernelCritic(obs_dim) if critic_kind == "fixed" else AdaptiveKernelCritic(obs_dim)
-        mi = MIReward(critic, lambda_f=1.0, gamma=gamma)
+        critic = AdaptiveKernelCritic(obs_dim) if critic_kind == "adaptive" else GaussianKernelCritic(obs_dim)
+        if critic_kind == "fixed-expert-units":
+            critic.fit_standardization(expert_states)
+        mi = MIReward(critic, lambda_f=1.0, gamma=gamma,
+                      standardization="critic" if critic_kind == "fixed-expert-units" else "auto")
         for i in idx:
             out[i] = mi.reward(eps[i]["obs"], eps[i]["next_obs"], marginal_states=pooled_s[pick],
                                marginal_next_states=pooled_n[pick]).reshape(-1)
@@ -215,6 +225,8 @@ def main(argv=None) -> None:
                    help="fit the density to noisy copies of the pairs (noise in expert stds); 0 = the pairs")
     p.add_argument("--lambda-f", type=float, nargs="*", default=[],
                    help="add the SAELBO's MI reward at these weights (fixed and adaptive critics) to the default reward")
+    p.add_argument("--mi-critics", nargs="+", default=list(MI_CRITICS[:2]), choices=MI_CRITICS,
+                   help="the MI critics of the --lambda-f columns")
     p.add_argument("--marginal-samples", type=int, default=1000,
                    help="transitions of a policy's pooled occupancy that stand for its marginals in r_f")
     p.add_argument("--out", type=Path, required=True)
@@ -229,8 +241,9 @@ def main(argv=None) -> None:
         log_q = [density.log_prob(e["obs"], e["action"]).reshape(-1) for e in eps]
         log_q_expert_action = [density.log_prob(e["obs"], e["expert_action"]).reshape(-1) for e in eps]
     all_shapes = shapes(density, demos, random_transitions)
-    mi = {c: mi_terms(eps, c, demos["observation"].shape[-1], args.gamma, args.marginal_samples, args.seed)
-          for c in (("fixed", "adaptive") if args.lambda_f else ())}
+    mi = {c: mi_terms(eps, c, demos["observation"].shape[-1], args.gamma, args.marginal_samples, args.seed,
+                      expert_states=demos["observation"])
+          for c in (args.mi_critics if args.lambda_f else ())}
     for critic, lam in ((c, lam) for c in mi for lam in args.lambda_f):
         all_shapes[f"{DEFAULT_SHAPE}+{critic} MI {lam:g}"] = (all_shapes[DEFAULT_SHAPE], critic, lam)
     for sname, shape in all_shapes.items():
@@ -272,7 +285,8 @@ def main(argv=None) -> None:
         lines.append(f"- {sname}: " + " > ".join(sorted(med, key=med.get, reverse=True)))
     args.out.mkdir(parents=True, exist_ok=True)
     name = (f"{args.env}_{args.model}" + (f"_smoothing{args.smoothing}" if args.smoothing else "")
-            + ("_saelbo" if args.lambda_f else ""))
+            + ("_saelbo" if args.lambda_f else "")
+            + ("_" + "_".join(args.mi_critics) if args.lambda_f and args.mi_critics != list(MI_CRITICS[:2]) else ""))
     atomic_write_text("\n".join(lines) + "\n", args.out / f"{name}.md")
     atomic_write_text(json.dumps({"episodes": [{k: v for k, v in e.items() if k not in ("obs", "next_obs", "action", "expert_action")}
                                                for e in eps],

@@ -17,14 +17,14 @@ def _episodes(policy: str, states: torch.Tensor, episodes: int = 2) -> list[dict
             for i in range(episodes)]
 
 
-@pytest.mark.parametrize("critic", ["fixed", "adaptive"])
+@pytest.mark.parametrize("critic", rpr.MI_CRITICS)
 def test_mi_term_pays_a_spreading_occupancy_more_than_one_that_jitters_in_place(critic):
     g = torch.Generator().manual_seed(0)
     # a smooth walk that ranges far (each state predicts the next) and a jitter around one point
     walk = torch.cumsum(0.3 * torch.randn(800, 4, generator=g), 0)
     jitter = 0.01 * torch.randn(800, 4, generator=g)
     eps = _episodes("walk", walk) + _episodes("jitter", jitter)
-    r_f = rpr.mi_terms(eps, critic, obs_dim=4, gamma=0.99, marginal_samples=300, seed=0)
+    r_f = rpr.mi_terms(eps, critic, obs_dim=4, gamma=0.99, marginal_samples=300, seed=0, expert_states=walk)
     walk_mean = torch.cat(r_f[:2]).mean()
     jitter_mean = torch.cat(r_f[2:]).mean()
     assert all(r.shape == (399,) for r in r_f)
