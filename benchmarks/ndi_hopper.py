@@ -187,11 +187,11 @@ def report(args: argparse.Namespace) -> None:
               "a `+lockstep` row's seeds ran together in one `examples/ndi_sac_lockstep.py` process (issue 20), "
               "its twin's overrides, 1 thread. "
               "Runs ran two at a time, 1 thread each (at times beside the test suite or a third run); returns do not "
-              "depend on the load. From 2026-12-18 a run that reached 0.9 was stopped 30k env steps later, to free "
-              "its core for the next seed (on 2026-12-19 two were stopped 10k later, at the end of the session: "
-              "expert-replay+off-support-relative ebm seed 2 and made seed 1)."
-              + (" A return near 1000 with a small spread is the hopper standing still (its healthy bonus alone)."
-                 if hopper else ""), "",
+              "depend on the load."
+              + (" From 2026-12-18 a run that reached 0.9 was stopped 30k env steps later, to free its core for the "
+                 "next seed (on 2026-12-19 two were stopped 10k later, at the end of the session: "
+                 "expert-replay+off-support-relative ebm seed 2 and made seed 1). A return near 1000 with a small "
+                 "spread is the hopper standing still (its healthy bonus alone)." if hopper else ""), "",
               "Peak Q: the run's largest value estimate Q(s, pi(s)), read as minus SAC's actor loss "
               "(alpha log pi - Q). Every NDI reward is <= 0 (plus at most 0.005 of MI term) and the entropy "
               f"bonus -alpha log pi averages at most alpha log {2 ** act_dim} on {args.env}'s [-1, 1]^{act_dim} "

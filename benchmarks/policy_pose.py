@@ -1,8 +1,8 @@
 """Where a trained imitator ends up, and what its own run's density reward pays it there.
 
 Rolls out a run folder's saved policy (deterministic) on its task and reports, beside the expert's
-demonstration: the run's density reward per step (the default robust shape and ``off_support``
-absorbing reward, fitted as the run fits it, on the run's own ``density.pt``), ``log q``, and the
+demonstration: the run's density reward per step (rebuilt from the run's own config and
+``density.pt`` as ``examples/ndi_sac.py`` builds it), ``log q``, and the
 policy's late state (mean of the last ``--tail`` steps) in expert standard deviations per
 coordinate, with its spread there and the nearest expert state. A policy frozen in one pose
 (Hopper's standing still, issue 15) shows as a late spread of 0 and tells which coordinates
@@ -29,8 +29,9 @@ from torchrl_ndi.data import random_policy_transitions
 from torchrl_ndi.density.serialization import load_density
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
-from torchrl_ndi.training import load_policy
-from torchrl_ndi.transforms import DensityRewardShape
+from omegaconf import OmegaConf
+
+from torchrl_ndi.training import load_policy, mi_critic_from_config, ndi_reward_from_config
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sac_throughput import report_header  # noqa: E402
@@ -64,16 +65,17 @@ def main(argv=None) -> None:
     p.add_argument("--seed", type=int, default=5, help="the rollout's env seed")
     p.add_argument("--max-steps", type=int, default=1000)
     p.add_argument("--tail", type=int, default=100, help="late state: the mean of this many last steps")
-    p.add_argument("--demo-seed", type=int, default=0, help="the run's demonstration seed (its `seed`)")
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
     torch.set_num_threads(1)
     actor, record, env_id = load_policy(args.run, which=args.which)
+    cfg = OmegaConf.to_container(OmegaConf.load(args.run / ".hydra" / "config.yaml"), resolve=True)
     density = load_density(args.run / "density.pt").eval()
-    demos = expert_demonstrations(env_id, num_trajectories=1, seed=args.demo_seed)
-    shape = DensityRewardShape.from_demonstrations(
-        density, demos, absorbing="off_support", seed=0,
-        random_transitions=random_policy_transitions(make_env(env_id), seed=args.demo_seed))
+    # the run's demonstrations and reward shape, as examples/ndi_sac.py builds them
+    demos = expert_demonstrations(env_id, seed=cfg["seed"], **cfg["demonstrations"])
+    random_pairs = random_policy_transitions(make_env(env_id), max_steps=args.max_steps, seed=cfg["seed"])
+    _, shape = ndi_reward_from_config(cfg["reward"], density, mi_critic_from_config(cfg["reward"], demos), demos,
+                                      gamma=cfg["sac"]["gamma"], random_transitions=random_pairs, seed=cfg["seed"])
     states, actions, ret = rollout(actor, env_id, args.seed, args.max_steps)
     with torch.no_grad():
         log_q = density.log_prob(states, actions).reshape(-1)
@@ -90,10 +92,11 @@ def main(argv=None) -> None:
         f"Run `{args.run}` ({args.which} policy: {', '.join(f'{k} {v}' for k, v in record.items() if k != 'actor')}), "
         f"{env_id}, one deterministic episode (env seed {args.seed}): {states.shape[0]} steps, return {ret:.0f}.",
         "",
-        "| pairs | density reward, median per step | log q, median |",
-        "|---|---|---|",
-        f"| the policy's | {float(shape(log_q).median()):.3f} | {float(log_q.median()):.2f} |",
-        f"| the expert's demonstration | {float(shape(log_q_expert).median()):.3f} | {float(log_q_expert.median()):.2f} |",
+        "| pairs | density reward, median per step | mean per step | sum over the episode | log q, median |",
+        "|---|---|---|---|---|",
+        *(f"| {name} | {float(shape(lq).median()):.3f} | {float(shape(lq).mean()):.3f} | {float(shape(lq).sum()):.0f} "
+          f"| {float(lq.median()):.2f} |" for name, lq in (("the policy's", log_q),
+                                                           ("the expert's demonstration", log_q_expert))),
         "",
         f"Observation coordinates in expert standard deviations from the expert's mean (last {args.tail} steps):",
         "",

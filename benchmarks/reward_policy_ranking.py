@@ -145,15 +145,26 @@ DEFAULT_SHAPE = "robust/off_support"
 MASKED_SHAPE = "log/masked"
 
 
-def shapes(density, demos, random_transitions) -> dict[str, DensityRewardShape]:
+@dataclasses.dataclass(frozen=True)
+class Column:
+    """One value column: a reward shape, whether a fall's tail is masked (worth 0, the paper's literal
+    protocol) instead of the shape's absorbing reward, and the MI term added to it, if any."""
+
+    shape: DensityRewardShape
+    masked: bool = False
+    critic: str | None = None
+    lambda_f: float = 0.0
+
+
+def shapes(density, demos, random_transitions) -> dict[str, Column]:
     out = {}
     for kind in ("robust", "log"):
         for absorbing in ("floor", "perturbed"):
-            out[f"{kind}/{absorbing}"] = DensityRewardShape.from_demonstrations(
-                density, demos, kind=kind, absorbing=absorbing, seed=0)
-    out[DEFAULT_SHAPE] = DensityRewardShape.from_demonstrations(
-        density, demos, absorbing="off_support", random_transitions=random_transitions, seed=0)
-    out[MASKED_SHAPE] = out["log/floor"]  # the same rewards; value() charges no tail for it
+            out[f"{kind}/{absorbing}"] = Column(DensityRewardShape.from_demonstrations(
+                density, demos, kind=kind, absorbing=absorbing, seed=0))
+    out[DEFAULT_SHAPE] = Column(DensityRewardShape.from_demonstrations(
+        density, demos, absorbing="off_support", random_transitions=random_transitions, seed=0))
+    out[MASKED_SHAPE] = Column(out["log/floor"].shape, masked=True)
     return out
 
 
@@ -245,14 +256,12 @@ def main(argv=None) -> None:
                       expert_states=demos["observation"])
           for c in (args.mi_critics if args.lambda_f else ())}
     for critic, lam in ((c, lam) for c in mi for lam in args.lambda_f):
-        all_shapes[f"{DEFAULT_SHAPE}+{critic} MI {lam:g}"] = (all_shapes[DEFAULT_SHAPE], critic, lam)
-    for sname, shape in all_shapes.items():
-        if isinstance(shape, tuple):  # the default reward plus lambda_f r_f
-            shape, critic, lam = shape
-            r_eps = [shape(lq) + lam * rf for lq, rf in zip(log_q, mi[critic])]
-        else:
-            r_eps = [shape(lq) for lq in log_q]
-        tail = 0.0 if sname == MASKED_SHAPE else shape.absorbing
+        all_shapes[f"{DEFAULT_SHAPE}+{critic} MI {lam:g}"] = Column(all_shapes[DEFAULT_SHAPE].shape, critic=critic,
+                                                                    lambda_f=lam)
+    for sname, col in all_shapes.items():
+        shape = col.shape
+        r_eps = [shape(lq) + (col.lambda_f * mi[col.critic][i] if col.critic else 0.0) for i, lq in enumerate(log_q)]
+        tail = 0.0 if col.masked else shape.absorbing
         vals = [value(r, e["fell"], tail, args.gamma) for r, e in zip(r_eps, eps)]
         step = [float(r.mean()) for r in r_eps]
         rho = spearmanr([e["return"] for e in eps], vals).statistic

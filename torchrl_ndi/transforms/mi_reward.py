@@ -295,7 +295,7 @@ class MIReward(RewardTermTransform):
         freezes in one state earns the critic's largest joint term ``gamma f(s, s)`` at every step
         and is charged little for crowding (the memory's states are spread), so the MI term paid a
         frozen policy most (measured on Hopper-v5 with the adaptive critic at ``lambda_f = 0.1``:
-        about ``+0.44`` a step, where its own marginals give it ``-lambda_f gamma``, the least).
+        about ``+0.43`` a step, where its own marginals give it ``-lambda_f gamma``, the least).
         The memory is neither read nor written, and an
         :class:`~torchrl_ndi.transforms.AdaptiveKernelCritic`'s bandwidth and offset, fitted to the
         scored batch inside, are restored on leaving.
