@@ -83,3 +83,23 @@ def test_fused_adam_follows_the_reference_update():
             sac.step(b.clone())
         params.append(torch.cat([p.detach().reshape(-1) for p in actor.parameters()]))
     torch.testing.assert_close(params[0], params[1], rtol=1e-4, atol=1e-5)
+
+
+def test_ndi_reward_can_measure_the_mi_term_in_the_experts_units():
+    # mi_standardization="critic": the kernel sees states in the units the critic was fitted to (the
+    # expert's), not in the recent policy's own spread
+    made, critic, floor = _parts()
+    data = make_env(POINT_REACH_ID, seed=0).rollout(200, break_when_any_done=False).reshape(-1)
+    rewards = {}
+    for units in ("auto", "critic"):
+        rb = TensorDictReplayBuffer(storage=LazyTensorStorage(1000), batch_size=64, transform=ndi_reward(
+            made, critic, lambda_f=1.0, reward_floor=floor, mi_standardization=units, cache_density_reward=False))
+        rb.extend(data)
+        torch.manual_seed(0)
+        rewards[units] = rb.sample()
+    batch = rewards["critic"]
+    expected = made.log_prob(batch["observation"], batch["action"]).clamp_min(floor) + mi_reward_terms(
+        critic, batch["observation"], batch["next", "observation"], gamma=0.99, marginal_states=data["observation"],
+        marginal_next_states=data["next", "observation"])
+    torch.testing.assert_close(batch["next", "reward"].squeeze(-1), expected - floor)
+    assert not torch.allclose(rewards["auto"]["next", "reward"], batch["next", "reward"])

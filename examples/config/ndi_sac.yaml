@@ -37,6 +37,8 @@ reward:
   floor_quantile: 0.01  # shape=log: floor = this quantile of the expert's log q - floor_margin
   floor_margin: 20.0    # shape=log: nats below that quantile
   mi_marginals: recent  # recent: the last 1000 transitions written (the current policy); batch: the sampled batch
+  mi_standardization: auto  # the MI critic's units: auto (a kernel critic: the policy's own spread; learned: the
+                            # expert's) | critic (the expert's, any critic) | marginals (the policy's own)
   absorbing_states: true
   absorbing_reward: off_support  # a fall earns, forever, the lower of: the median reward of expert pairs perturbed
                                  # by 1 expert std (perturbed), and the absorbing_quantile of a uniform random

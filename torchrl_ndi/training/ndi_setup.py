@@ -81,5 +81,8 @@ def ndi_reward_from_config(reward: Mapping[str, Any], density: DensityModel, cri
         random_transitions=random_transitions, seed=seed)
     transform = ndi_reward(density, critic, lambda_f=reward["lambda_f"], gamma=gamma, reward_shape=shape,
                            absorbing_states=reward["absorbing_states"], absorbing_relative=reward["absorbing_relative"],
-                           mi_marginals=reward["mi_marginals"], cache_density_reward=reward["cache_density"])
+                           mi_marginals=reward["mi_marginals"],
+                           # .get: the configs of runs started before the option existed lack it
+                           mi_standardization=reward.get("mi_standardization", "auto"),
+                           cache_density_reward=reward["cache_density"])
     return transform, shape

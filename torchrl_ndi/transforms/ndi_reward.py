@@ -10,7 +10,7 @@ from torchrl_ndi.density.base import DensityModel
 from torchrl_ndi.transforms.absorbing import AbsorbingStateReward
 from torchrl_ndi.nn.critics import MICritic
 from torchrl_ndi.transforms.density_reward import DensityReward
-from torchrl_ndi.transforms.mi_reward import MIMarginals, MIReward
+from torchrl_ndi.transforms.mi_reward import MIMarginals, MIReward, MIStandardization
 from torchrl_ndi.transforms.reward_shape import DensityRewardShape, RewardShape, expert_log_probs
 
 __all__ = ["ndi_reward", "density_reward_floor"]
@@ -59,6 +59,7 @@ def ndi_reward(
     absorbing_states: bool = True,
     absorbing_relative: bool = True,
     mi_marginals: MIMarginals | str = MIMarginals.RECENT,
+    mi_standardization: MIStandardization | str = MIStandardization.AUTO,
     cache_density_reward: bool = True,
 ) -> Compose:
     """``Compose(DensityReward, MIReward[, AbsorbingStateReward])``: the reward of NDI's phase 2.
@@ -91,6 +92,10 @@ def ndi_reward(
             same policy, every value shifted by one constant, values that start near 0 on tasks
             an untrained policy falls in). Default ``True``.
         mi_marginals: where the MI term's marginals come from (:class:`~torchrl_ndi.transforms.MIMarginals`).
+        mi_standardization: in which units the MI critic measures states
+            (:class:`~torchrl_ndi.transforms.MIStandardization`): ``"auto"`` (default) is the
+            policy's own spread for a kernel critic; ``"critic"`` the critic's fitted units (the
+            expert's, from ``critic.fit_standardization(expert_states)``).
         cache_density_reward: on a replay buffer, compute ``log q`` once per transition when it
             is written (stored at ``("next", "density_reward")``) rather than at every sample;
             the MI term, a statistic of the sampled batch, is always computed at sample time.
@@ -118,7 +123,7 @@ def ndi_reward(
     parts = [
         DensityReward(density, clip_min=reward_floor, shape=reward_shape,
                       cache_key=("next", "density_reward") if cache_density_reward else None),
-        MIReward(critic, lambda_f=lambda_f, gamma=gamma, marginals=mi_marginals),
+        MIReward(critic, lambda_f=lambda_f, gamma=gamma, marginals=mi_marginals, standardization=mi_standardization),
     ]
     if absorbing_states:
         floor = reward_shape.absorbing if reward_shape is not None else reward_floor
