@@ -118,7 +118,7 @@ def rollouts(env_id: str, episodes: int, seed: int, max_steps: int = 1000) -> li
     return out
 
 
-def fit(env_id: str, model: str, seed: int, smoothing: float = 0.0, copies: int = 10):
+def fit(env_id: str, model: str, seed: int, smoothing: float = 0.0, copies: int = 10, epochs: int = 200):
     """The density of one demonstration; ``smoothing > 0`` fits it to ``copies`` noisy copies of the
     pairs (noise in expert stds, :func:`~torchrl_ndi.data.perturb_pairs`): a kernel-smoothed density."""
     demos = expert_demonstrations(env_id, num_trajectories=1, seed=seed)
@@ -134,7 +134,7 @@ def fit(env_id: str, model: str, seed: int, smoothing: float = 0.0, copies: int 
     torch.manual_seed(seed)
     loss = make_density_loss(model, obs_dim, act_dim)  # 256 x 256, spectral norm
     # the same number of gradient steps as on the plain pairs
-    fit_density(loss, train, epochs=200 // (copies if smoothing > 0 else 1), batch_size=256, lr=1e-4,
+    fit_density(loss, train, epochs=epochs // (copies if smoothing > 0 else 1), batch_size=256, lr=1e-4,
                 validation_fraction=0.1, seed=seed, progress=False)
     return loss.density.eval(), demos
 
@@ -232,6 +232,7 @@ def main(argv=None) -> None:
     p.add_argument("--episodes", type=int, default=5)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--gamma", type=float, default=0.99)
+    p.add_argument("--epochs", type=int, default=200, help="the density's training epochs (the paper's: 200)")
     p.add_argument("--smoothing", type=float, default=0.0,
                    help="fit the density to noisy copies of the pairs (noise in expert stds); 0 = the pairs")
     p.add_argument("--lambda-f", type=float, nargs="*", default=[],
@@ -244,7 +245,7 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     torch.set_num_threads(1)
-    density, demos = fit(args.env, args.model, args.seed, args.smoothing)
+    density, demos = fit(args.env, args.model, args.seed, args.smoothing, epochs=args.epochs)
     eps = rollouts(args.env, args.episodes, 1000 + args.seed)
     random_transitions = random_policy_transitions(make_env(args.env), seed=args.seed)
     rows = {}
@@ -275,6 +276,7 @@ def main(argv=None) -> None:
     lines = header + ["",
              f"{args.env}, density {args.model} on 1 demonstration (seed {args.seed}"
              + (f", fitted to 10 copies with noise {args.smoothing} expert std" if args.smoothing else "")
+             + (f", {args.epochs} epochs" if args.epochs != 200 else "")
              + f"), {args.episodes} episodes per policy, gamma {args.gamma}. Value: discounted imitation return "
              "from the start state, the fall's absorbing tail included (`log/masked`: the paper's literal "
              "protocol, the fall's bootstrap masked, no tail). Per step: mean reward per transition. "
@@ -294,6 +296,7 @@ def main(argv=None) -> None:
         lines.append(f"- {sname}: " + " > ".join(sorted(med, key=med.get, reverse=True)))
     args.out.mkdir(parents=True, exist_ok=True)
     name = (f"{args.env}_{args.model}" + (f"_smoothing{args.smoothing}" if args.smoothing else "")
+            + (f"_epochs{args.epochs}" if args.epochs != 200 else "")
             + ("_saelbo" if args.lambda_f else "")
             + ("_" + "_".join(args.mi_critics) if args.lambda_f and args.mi_critics != list(MI_CRITICS[:2]) else ""))
     atomic_write_text("\n".join(lines) + "\n", args.out / f"{name}.md")

@@ -18,6 +18,8 @@ density:
   num_components: 1     # MADE: Gaussians per conditional
   spectral_norm: true
   epochs: 200           # paper: Adam 1e-4, batch 256, 200 epochs
+  min_updates: 800      # at least this many gradient steps: the paper's 200 epochs on one 1000-step demonstration
+                        # (4 batches an epoch); a 50-step one (PointReach) is 1 batch an epoch (docs: design)
   batch_size: 256
   lr: 1.0e-4
   validation_fraction: 0.1

@@ -1,6 +1,9 @@
 """Phase 1 of NDI: fitting a density model to expert state-action pairs."""
 from __future__ import annotations
 
+import logging
+import math
+
 import torch
 from tensordict import TensorDictBase
 from torchrl.objectives import LossModule
@@ -12,6 +15,8 @@ from torchrl_ndi.density.made import MADE
 from torchrl_ndi.objectives.density_nll import DensityNLLLoss
 from torchrl_ndi.objectives.score_matching import SlicedScoreMatchingLoss
 from torchrl_ndi.training.supervised import FitResult, fit_loss_module, split_data
+
+log = logging.getLogger(__name__)
 
 __all__ = ["DENSITY_MODELS", "fit_density", "make_density_loss"]
 
@@ -67,6 +72,7 @@ def fit_density(
     demonstrations: TensorDictBase,
     *,
     epochs: int = 200,
+    min_updates: int = 0,
     batch_size: int = 256,
     lr: float = 1e-4,
     gain_lr: float = 1e-2,
@@ -90,6 +96,12 @@ def fit_density(
 
     Keyword Args:
         epochs: passes over the training split.
+        min_updates: at least this many gradient steps: on a small training split, where one
+            epoch is a single batch, ``epochs`` is raised to reach them. Default ``0`` (the
+            epochs alone); ``examples/ndi_sac.py`` uses ``800``, what the paper's 200 epochs are on
+            one 1000-step demonstration (900 training pairs, 4 batches of 256 an epoch), so that a
+            short demonstration (PointReach's 50 steps: 1 batch an epoch) is not fitted with a
+            quarter of that budget.
         batch_size: pairs per gradient step.
         lr: Adam learning rate.
         gain_lr: Adam learning rate of the model's
@@ -132,6 +144,13 @@ def fit_density(
     train, val = split_data(data, validation_fraction, generator)
     if standardize:
         density.fit_standardization(train.get(keys.observation), train.get(keys.action))
+    if min_updates < 0:
+        raise ValueError(f"min_updates must be >= 0, got {min_updates}.")
+    per_epoch = math.ceil(train.shape[0] / max(batch_size, 1))  # fit_loss_module rejects batch_size < 1
+    if epochs * per_epoch < min_updates:
+        log.info("%d epochs of %d batch(es) are fewer than min_updates=%d: fitting %d epochs", epochs, per_epoch,
+                 min_updates, math.ceil(min_updates / per_epoch))
+        epochs = math.ceil(min_updates / per_epoch)
     if not (lr > 0 and gain_lr > 0):
         raise ValueError(f"lr and gain_lr must be > 0, got lr={lr}, gain_lr={gain_lr}.")
     sharp = density.sharpness_parameters()

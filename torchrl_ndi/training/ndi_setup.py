@@ -34,7 +34,8 @@ def density_from_config(density: Mapping[str, Any], demonstrations: TensorDictBa
     loss = make_density_loss(density["model"], obs_dim, act_dim, hidden_sizes=density["hidden_sizes"],
                              num_components=density["num_components"], spectral_norm=density["spectral_norm"],
                              ssm_variant=density["ssm_variant"], device=device)
-    fit_density(loss, demonstrations, epochs=density["epochs"], batch_size=density["batch_size"], lr=density["lr"],
+    fit_density(loss, demonstrations, epochs=density["epochs"], min_updates=density.get("min_updates", 0),
+                batch_size=density["batch_size"], lr=density["lr"],
                 validation_fraction=density["validation_fraction"], seed=seed, progress=progress)
     save_density(loss.density, path)
     return loss.density
