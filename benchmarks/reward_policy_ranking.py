@@ -134,9 +134,16 @@ def fit(env_id: str, model: str, seed: int, smoothing: float = 0.0, copies: int 
     torch.manual_seed(seed)
     loss = make_density_loss(model, obs_dim, act_dim)  # 256 x 256, spectral norm
     # the same number of gradient steps as on the plain pairs
-    fit_density(loss, train, epochs=epochs // (copies if smoothing > 0 else 1), batch_size=256, lr=1e-4,
-                validation_fraction=0.1, seed=seed, progress=False)
-    return loss.density.eval(), demos
+    result = fit_density(loss, train, epochs=epochs // (copies if smoothing > 0 else 1), batch_size=256, lr=1e-4,
+                         validation_fraction=0.1, seed=seed, progress=False)
+    return loss.density.eval(), demos, result
+
+
+def _fit_summary(result) -> str:
+    """The density fit's validation loss after the paper's 200 epochs and at its end, and the epoch kept."""
+    v = result.validation_loss
+    at_200 = f"{v[199]:.2f} after 200 epochs, " if len(v) > 200 else ""
+    return f"; validation loss {at_200}{v[-1]:.2f} after {len(v)}, epoch {result.best_epoch + 1} kept"
 
 
 #: the library's default reward (robust shape, off_support absorbing reward), to which the MI term is added
@@ -245,7 +252,7 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     torch.set_num_threads(1)
-    density, demos = fit(args.env, args.model, args.seed, args.smoothing, epochs=args.epochs)
+    density, demos, fit_result = fit(args.env, args.model, args.seed, args.smoothing, epochs=args.epochs)
     eps = rollouts(args.env, args.episodes, 1000 + args.seed)
     random_transitions = random_policy_transitions(make_env(args.env), seed=args.seed)
     rows = {}
@@ -277,6 +284,7 @@ def main(argv=None) -> None:
              f"{args.env}, density {args.model} on 1 demonstration (seed {args.seed}"
              + (f", fitted to 10 copies with noise {args.smoothing} expert std" if args.smoothing else "")
              + (f", {args.epochs} epochs" if args.epochs != 200 else "")
+             + _fit_summary(fit_result)
              + f"), {args.episodes} episodes per policy, gamma {args.gamma}. Value: discounted imitation return "
              "from the start state, the fall's absorbing tail included (`log/masked`: the paper's literal "
              "protocol, the fall's bootstrap masked, no tail). Per step: mean reward per transition. "
