@@ -98,6 +98,8 @@ def test_overrides_beat_presets_and_shared_blocks():
     ({"sac": {"gamma": 1.0}}, "sac.gamma=1.0: must be a number in (0, 1)"),
     ({"expert_replay": {"fraction": 1.0}}, "expert_replay.fraction=1.0"),
     ({"density": {"epochs": True}}, "density.epochs=True: must be an integer > 0 (got a bool)"),
+    ({"density": {"min_updates": -1}}, "density.min_updates=-1: must be an integer >= 0"),
+    ({"reward": {"mi_standardization": "expert"}}, "reward.mi_standardization='expert': must be one of marginals, critic"),
     ({"reward": {"scale": "wide"}}, "reward.scale='wide': must be a number > 0 or 'spread'"),
     ({"sac": {"utd_ratio": float("nan")}}, "sac.utd_ratio=nan"),
     ({"demonstrations": {"source": "d4rl"}}, "demonstrations.source='d4rl': must be one of auto, file, expert, minari"),

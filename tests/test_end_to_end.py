@@ -14,7 +14,7 @@ from conftest import assert_beats_random, point_reach_random_returns, run_script
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = [
-    "density.epochs=100", "density.lr=1e-3", "density.hidden_sizes=[64,64]",
+    "density.epochs=100", "density.min_updates=0", "density.lr=1e-3", "density.hidden_sizes=[64,64]",
     "sac.hidden_sizes=[64,64]", "sac.batch_size=128", "sac.init_random_frames=500",
     "progress=false", "logger.backend=csv",
 ]
@@ -44,7 +44,7 @@ def test_ndi_beats_random_policy_with_margin(tmp_path):
 
 def test_example_checkpoints_and_resumes(tmp_path):
     args = ["seed=5", "eval.interval=300", "checkpoint.interval=300", "logger.exp_name=resume",
-            "density.epochs=5", "sac.init_random_frames=200", "sac.frames_per_batch=50"]
+            "density.epochs=5", "density.min_updates=0", "sac.init_random_frames=200", "sac.frames_per_batch=50"]
     _run(tmp_path, *args, "sac.total_frames=600")
     run_dir = _run_dir(tmp_path, 5, "resume")
     ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
@@ -88,7 +88,7 @@ def test_baseline_examples_run_and_write_their_policy(tmp_path, script, extra):
 
 def test_reward_options_reach_the_run_and_the_diagnostic_is_written(tmp_path):
     # the paper's literal reward one switch away, the perturbed absorbing reward, expert replay, the reward check
-    _run(tmp_path, "seed=6", "logger.exp_name=options", "density.epochs=5", "sac.total_frames=300",
+    _run(tmp_path, "seed=6", "logger.exp_name=options", "density.epochs=5", "density.min_updates=0", "sac.total_frames=300",
          "sac.init_random_frames=200", "eval.interval=300", "reward.shape=log", "reward.absorbing_reward=perturbed",
          "expert_replay.fraction=0.5", "reward.critic=adaptive")
     run_dir = _run_dir(tmp_path, 6, "options")
@@ -102,7 +102,7 @@ def test_reward_options_reach_the_run_and_the_diagnostic_is_written(tmp_path):
     assert "a fall is worth less than 90 % of the random policy's steps" in report
     assert (run_dir / "final_policy.pt").exists()
     with pytest.raises(AssertionError, match="absorbing_reward='zero': must be one of off_support"):
-        _run(tmp_path, "seed=7", "logger.exp_name=bad", "density.epochs=2", "sac.total_frames=100",
+        _run(tmp_path, "seed=7", "logger.exp_name=bad", "density.epochs=2", "density.min_updates=0", "sac.total_frames=100",
              "reward.absorbing_reward=zero")
 
 
@@ -111,7 +111,7 @@ def test_tensorboard_logging_works_and_a_resume_logs_no_step_twice(tmp_path):
     pytest.importorskip("tensorboard")
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-    args = ["seed=8", "logger.exp_name=tb", "logger.backend=tensorboard", "density.epochs=2",
+    args = ["seed=8", "logger.exp_name=tb", "logger.backend=tensorboard", "density.epochs=2", "density.min_updates=0",
             "sac.init_random_frames=200", "eval.interval=300", "checkpoint.interval=300", "reward.diagnose=false"]
     _run(tmp_path, *args, "sac.total_frames=300")
     _run(tmp_path, *args, "sac.total_frames=600")

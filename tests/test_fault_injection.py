@@ -23,7 +23,7 @@ from torchrl_ndi.envs import POINT_REACH_ID
 ROOT = Path(__file__).resolve().parents[1]
 ARGS = ["seed=3", "progress=false", "threads=1", "sac.total_frames=1200", "sac.init_random_frames=200",
         "sac.frames_per_batch=50", "sac.hidden_sizes=[32,32]", "sac.batch_size=64", "eval.interval=200",
-        "eval.episodes=2", "checkpoint.interval=200", "density.epochs=5", "density.hidden_sizes=[32,32]",
+        "eval.episodes=2", "checkpoint.interval=200", "density.epochs=5", "density.min_updates=0", "density.hidden_sizes=[32,32]",
         "logger.exp_name=faults"]
 
 

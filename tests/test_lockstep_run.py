@@ -78,7 +78,7 @@ def test_lockstep_seeds_each_beat_the_random_policy_with_margin(tmp_path):
     assert_beats_random(returns, point_reach_random_returns())
 
 
-NDI_SMALL = ["density.epochs=100", "density.lr=1e-3", "density.hidden_sizes=[64,64]", "sac.hidden_sizes=[64,64]",
+NDI_SMALL = ["density.epochs=100", "density.min_updates=0", "density.lr=1e-3", "density.hidden_sizes=[64,64]", "sac.hidden_sizes=[64,64]",
              "sac.batch_size=128", "sac.init_random_frames=500", "progress=false", "logger.backend=csv", "threads=1"]
 
 
@@ -92,7 +92,7 @@ def _run_ndi(tmp: Path, *overrides: str) -> subprocess.CompletedProcess:
 
 def test_ndi_lockstep_seeds_have_their_own_density_reward_and_folder(tmp_path):
     _run_ndi(tmp_path, "lockstep.seeds=[0,1]", "sac.total_frames=600", "sac.init_random_frames=200",
-             "eval.interval=300", "checkpoint.interval=300", "density.epochs=5", "logger.exp_name=ls",
+             "eval.interval=300", "checkpoint.interval=300", "density.epochs=5", "density.min_updates=0", "logger.exp_name=ls",
              "expert_replay.fraction=0.5")  # each seed's batches half its own demonstrations
     task = tmp_path / "ls" / POINT_REACH_ID
     assert (task / "made_lockstep_seeds0-1" / "checkpoint.pt").exists()

@@ -161,7 +161,7 @@ def test_a_killed_runner_leaves_no_run_behind(tmp_path, sig):
     spec = tmp_path / "long.yaml"
     spec.write_text(yaml.safe_dump({
         "name": "long", "methods": ["ndi"], "envs": [POINT_REACH_ID], "seeds": [0],
-        "overrides": {"progress": False, "threads": 1, "sac.total_frames": 1_000_000, "density.epochs": 2,
+        "overrides": {"progress": False, "threads": 1, "sac.total_frames": 1_000_000, "density.epochs": 2, "density.min_updates": 0,
                       "density.hidden_sizes": [16, 16], "sac.hidden_sizes": [16, 16], "reward.diagnose": False}}))
     out = tmp_path / "sweep"
     runner = subprocess.Popen([sys.executable, "-m", "torchrl_ndi.sweeps", "run", str(spec), "--out", str(out)],

@@ -12,7 +12,7 @@ overrides:
   eval.episodes: 3
 method_overrides:
   ndi: {sac.total_frames: 600, sac.init_random_frames: 300, eval.interval: 300, sac.hidden_sizes: [32, 32],
-        sac.batch_size: 64, density.epochs: 10, density.hidden_sizes: [32, 32]}
+        sac.batch_size: 64, density.epochs: 10, density.min_updates: 0, density.hidden_sizes: [32, 32]}
   bc: {bc.epochs: 30, bc.hidden_sizes: [32, 32]}
   gail: {sac.total_frames: 600, sac.init_random_frames: 300, eval.interval: 300, sac.hidden_sizes: [32, 32],
          sac.batch_size: 64, discriminator.hidden_sizes: [32, 32], discriminator.gradient_penalty: 10}

@@ -13,6 +13,7 @@ import torch
 from torchrl_ndi.data.minari_format import MinariReader
 from torchrl_ndi.experts.sources import DEMONSTRATION_SOURCES
 from torchrl_ndi.training.run_folder import flatten_config
+from torchrl_ndi.transforms.mi_reward import MIStandardization
 from torchrl_ndi.transforms.reward_shape import ABSORBING_MODES
 
 __all__ = ["ConfigError", "check_config", "CONFIG_RULES"]
@@ -79,13 +80,15 @@ CONFIG_RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
      r"|max_steps|num_trajectories|epochs|num_components|patience|embedding_dim|saturation_window|update_every"
      r"|max_demo_attempts)$", _positive_int, "an integer > 0"),
     (r"(^|\.)(init_random_frames|start_updates_frames|min_frames|[a-z_]*seed|threads|finalists"
-     r"|[a-z_]+_absorbing_transitions)$", _non_negative_int, "an integer >= 0"),
+     r"|[a-z_]+_absorbing_transitions|min_updates)$", _non_negative_int, "an integer >= 0"),
     (r"(^|\.)(lr|[a-z_]+_lr)$", _positive, "a number > 0"),
     (r"(^|\.)(utd_ratio|bandwidth|sigma|fixed_alpha|spread_noise)$", _positive, "a number > 0"),
     (r"(^|\.)(lambda_f|floor_margin|gradient_penalty|replay_regularization|orthogonal_regularization"
      r"|exploration_sigma|saturation_tolerance)$", _non_negative, "a number >= 0"),
     (r"(^|\.)(validation_fraction|floor_quantile|absorbing_quantile|fraction)$", _fraction, "a number in [0, 1)"),
     (r"^reward\.absorbing_reward$", lambda v: v in ABSORBING_MODES, f"one of {', '.join(ABSORBING_MODES)}"),
+    (r"^reward\.mi_standardization$", lambda v: v in [m.value for m in MIStandardization],
+     f"one of {', '.join(m.value for m in MIStandardization)}"),
     (r"(^|\.)gamma$", _discount, "a number in (0, 1)"),
     (r"(^|\.)tau$", _unit_interval, "a number in (0, 1]"),
     (r"(^|\.)[a-z_]*hidden_sizes$", _sizes, "a non-empty list of integers > 0, e.g. [256,256]"),
