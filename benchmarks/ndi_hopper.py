@@ -67,6 +67,13 @@ VARIANTS["expert-replay+off-support-relative+adaptive-critic+lambda-f-0.1"] = [
 # benchmarks/results/reward_policy_ranking/Hopper-v5_made_saelbo.md)
 VARIANTS["off-support-relative+adaptive-critic+lambda-f-0.1"] = [*VARIANTS["off-support-relative"],
                                                                  "reward.critic=adaptive", "reward.lambda_f=0.1"]
+# plain NDI with the fixed kernel critic measuring states in the expert's units, which sees a standing
+# policy's collapse in absolute terms (reward.mi_standardization=critic), at the weight from which the whole-policy
+# ranking puts every noisy hopper above standing still and keeps the expert first (0.2;
+# benchmarks/results/reward_policy_ranking/Hopper-v5_made_saelbo_fixed-expert-units_weights.md)
+VARIANTS["off-support-relative+expert-units-mi+lambda-f-0.2"] = [*VARIANTS["off-support-relative"],
+                                                                  "reward.mi_standardization=critic",
+                                                                  "reward.lambda_f=0.2"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
 # it the same way, and the pair of rows is the lock-step equivalence check on Hopper

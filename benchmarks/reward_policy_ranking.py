@@ -248,6 +248,7 @@ def main(argv=None) -> None:
                    help="the MI critics of the --lambda-f columns")
     p.add_argument("--marginal-samples", type=int, default=1000,
                    help="transitions of a policy's pooled occupancy that stand for its marginals in r_f")
+    p.add_argument("--tag", default="", help="appended to the result's file name (a second set of weights, say)")
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
@@ -306,7 +307,8 @@ def main(argv=None) -> None:
     name = (f"{args.env}_{args.model}" + (f"_smoothing{args.smoothing}" if args.smoothing else "")
             + (f"_epochs{args.epochs}" if args.epochs != 200 else "")
             + ("_saelbo" if args.lambda_f else "")
-            + ("_" + "_".join(args.mi_critics) if args.lambda_f and args.mi_critics != list(MI_CRITICS[:2]) else ""))
+            + ("_" + "_".join(args.mi_critics) if args.lambda_f and args.mi_critics != list(MI_CRITICS[:2]) else "")
+            + (f"_{args.tag}" if args.tag else ""))
     atomic_write_text("\n".join(lines) + "\n", args.out / f"{name}.md")
     atomic_write_text(json.dumps({"episodes": [{k: v for k, v in e.items() if k not in ("obs", "next_obs", "action", "expert_action")}
                                                for e in eps],
