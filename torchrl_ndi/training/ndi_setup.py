@@ -34,6 +34,7 @@ def density_from_config(density: Mapping[str, Any], demonstrations: TensorDictBa
     loss = make_density_loss(density["model"], obs_dim, act_dim, hidden_sizes=density["hidden_sizes"],
                              num_components=density["num_components"], spectral_norm=density["spectral_norm"],
                              ssm_variant=density["ssm_variant"], device=device)
+    # .get: the configs of runs started before min_updates existed lack it (they fitted by epochs alone)
     fit_density(loss, demonstrations, epochs=density["epochs"], min_updates=density.get("min_updates", 0),
                 batch_size=density["batch_size"], lr=density["lr"],
                 validation_fraction=density["validation_fraction"], seed=seed, progress=progress)
