@@ -128,6 +128,8 @@ def fit_density(
         >>> len(result.train_loss)
         2
     """
+    if min_updates < 0:  # before any work: a bad budget must not leave the model half-prepared
+        raise ValueError(f"min_updates must be >= 0, got {min_updates}.")
     density: DensityModel = getattr(loss_module, "density", None)
     if not isinstance(density, DensityModel):
         raise TypeError("loss_module must hold the model to fit as `.density` (a DensityModel).")
@@ -144,8 +146,6 @@ def fit_density(
     train, val = split_data(data, validation_fraction, generator)
     if standardize:
         density.fit_standardization(train.get(keys.observation), train.get(keys.action))
-    if min_updates < 0:
-        raise ValueError(f"min_updates must be >= 0, got {min_updates}.")
     per_epoch = math.ceil(train.shape[0] / max(batch_size, 1))  # fit_loss_module rejects batch_size < 1
     if epochs * per_epoch < min_updates:
         log.info("%d epochs of %d batch(es) are fewer than min_updates=%d: fitting %d epochs", epochs, per_epoch,
