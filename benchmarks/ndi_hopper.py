@@ -74,6 +74,12 @@ VARIANTS["off-support-relative+adaptive-critic+lambda-f-0.1"] = [*VARIANTS["off-
 VARIANTS["off-support-relative+expert-units-mi+lambda-f-0.2"] = [*VARIANTS["off-support-relative"],
                                                                   "reward.mi_standardization=critic",
                                                                   "reward.lambda_f=0.2"]
+# the paper's Table 9 and Table 7 protocol, 25 demonstrations, with the default (robust) reward and with the
+# paper's literal log q (its floor at the expert's 1 % quantile minus 20 nats): with the EBM fitted to 25, the
+# whole-policy ranking puts standing still below every hopping policy under log q and above them under the
+# robust shape (benchmarks/results/reward_policy_ranking/Hopper-v5_ebm_demos25.md)
+VARIANTS["demos-25+off-support-relative"] = ["demonstrations.num_trajectories=25", *VARIANTS["off-support-relative"]]
+VARIANTS["demos-25+log-shape+off-support-relative"] = [*VARIANTS["demos-25+off-support-relative"], "reward.shape=log"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
 # it the same way, and the pair of rows is the lock-step equivalence check on Hopper

@@ -26,6 +26,7 @@ Usage::
     python benchmarks/reward_policy_ranking.py --model ebm --out benchmarks/results/reward_policy_ranking
     python benchmarks/reward_policy_ranking.py --smoothing 0.5 --out benchmarks/results/reward_policy_ranking
     python benchmarks/reward_policy_ranking.py --lambda-f 0.005 0.1 1 --out benchmarks/results/reward_policy_ranking
+    python benchmarks/reward_policy_ranking.py --demos 25 --out benchmarks/results/reward_policy_ranking
 """
 from __future__ import annotations
 
@@ -118,10 +119,12 @@ def rollouts(env_id: str, episodes: int, seed: int, max_steps: int = 1000) -> li
     return out
 
 
-def fit(env_id: str, model: str, seed: int, smoothing: float = 0.0, copies: int = 10, epochs: int = 200):
-    """The density of one demonstration; ``smoothing > 0`` fits it to ``copies`` noisy copies of the
-    pairs (noise in expert stds, :func:`~torchrl_ndi.data.perturb_pairs`): a kernel-smoothed density."""
-    demos = expert_demonstrations(env_id, num_trajectories=1, seed=seed)
+def fit(env_id: str, model: str, seed: int, smoothing: float = 0.0, copies: int = 10, epochs: int = 200,
+        num_demos: int = 1):
+    """The density of ``num_demos`` demonstrations (the paper's Tables 2 and 8: 1; Tables 5, 7 and 9:
+    25); ``smoothing > 0`` fits it to ``copies`` noisy copies of the pairs (noise in expert stds,
+    :func:`~torchrl_ndi.data.perturb_pairs`): a kernel-smoothed density."""
+    demos = expert_demonstrations(env_id, num_trajectories=num_demos, seed=seed)
     obs_dim, act_dim = demos["observation"].shape[-1], demos["action"].shape[-1]
     train = demos.select("observation", "action")
     if smoothing > 0:
@@ -232,6 +235,24 @@ def _value_table(rows: dict, names: list[str], policies: list[str], eps: list[di
     return lines
 
 
+def _log_q_table(log_q: list[torch.Tensor], expert_log_q: torch.Tensor, policies: list[str],
+                 eps: list[dict]) -> list[str]:
+    """Where each policy's pairs sit in ``log q`` against the expert's own pairs: quantiles of ``log q``
+    minus the expert's median, in units of the expert's interquartile range, and the share of pairs
+    above the expert's 99 % quantile (a density that scores pairs the expert never visits above every
+    expert pair has a spurious mode there, which a reward saturating at the expert's level ignores)."""
+    q = torch.quantile(expert_log_q.double(), torch.tensor([0.25, 0.5, 0.75, 0.99], dtype=torch.float64))
+    iqr = max(float(q[2] - q[0]), 1e-6)
+    lines = [f"`log q` of each policy's pairs against the expert's: (log q - expert median) / expert IQR "
+             f"(median {float(q[1]):.1f}, IQR {iqr:.2f} nats), pooled over the policy's episodes.", "",
+             "| policy | 10 % | 50 % | 90 % | share above the expert's 99 % |", "|---|---|---|---|---|"]
+    for name in policies:
+        x = torch.cat([log_q[i].double() for i, e in enumerate(eps) if e["policy"] == name])
+        z = torch.quantile((x - q[1]) / iqr, torch.tensor([0.1, 0.5, 0.9], dtype=torch.float64))
+        lines.append(f"| {name} | {z[0]:.1f} | {z[1]:.1f} | {z[2]:.1f} | {float((x > q[3]).double().mean()):.3f} |")
+    return lines
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--env", default="Hopper-v5")
@@ -240,6 +261,8 @@ def main(argv=None) -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--gamma", type=float, default=0.99)
     p.add_argument("--epochs", type=int, default=200, help="the density's training epochs (the paper's: 200)")
+    p.add_argument("--demos", type=int, default=1,
+                   help="demonstrations the density is fitted to (the paper's Table 9 and Table 7: 25)")
     p.add_argument("--smoothing", type=float, default=0.0,
                    help="fit the density to noisy copies of the pairs (noise in expert stds); 0 = the pairs")
     p.add_argument("--lambda-f", type=float, nargs="*", default=[],
@@ -253,7 +276,8 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     torch.set_num_threads(1)
-    density, demos, fit_result = fit(args.env, args.model, args.seed, args.smoothing, epochs=args.epochs)
+    density, demos, fit_result = fit(args.env, args.model, args.seed, args.smoothing, epochs=args.epochs,
+                                      num_demos=args.demos)
     eps = rollouts(args.env, args.episodes, 1000 + args.seed)
     random_transitions = random_policy_transitions(make_env(args.env), seed=args.seed)
     rows = {}
@@ -282,7 +306,7 @@ def main(argv=None) -> None:
                                  "reward_policy_ranking.py", threads=1)
     base = [s for s in rows if "MI" not in s]
     lines = header + ["",
-             f"{args.env}, density {args.model} on 1 demonstration (seed {args.seed}"
+             f"{args.env}, density {args.model} on {args.demos} demonstration{'s' if args.demos > 1 else ''} (seed {args.seed}"
              + (f", fitted to 10 copies with noise {args.smoothing} expert std" if args.smoothing else "")
              + (f", {args.epochs} epochs" if args.epochs != 200 else "")
              + _fit_summary(fit_result)
@@ -291,6 +315,9 @@ def main(argv=None) -> None:
              "protocol, the fall's bootstrap masked, no tail). Per step: mean reward per transition. "
              "Expert actions: the robust reward per step of the visited states with the expert's own action.", ""]
     lines += _value_table(rows, base, policies, eps, expert_actions=True)
+    with torch.no_grad():
+        expert_log_q = density.log_prob(demos["observation"], demos["action"]).reshape(-1)
+    lines += [""] + _log_q_table(log_q, expert_log_q, policies, eps)
     if mi:
         lines += ["", f"With the SAELBO's MI reward: the default reward ({DEFAULT_SHAPE}) plus `lambda_f * r_f`, "
                   f"`r_f` on each policy's own transitions, its marginals {args.marginal_samples} transitions of "
@@ -304,7 +331,8 @@ def main(argv=None) -> None:
         med = {n: np.median([r["values"][i] for i, e in enumerate(eps) if e["policy"] == n]) for n in policies}
         lines.append(f"- {sname}: " + " > ".join(sorted(med, key=med.get, reverse=True)))
     args.out.mkdir(parents=True, exist_ok=True)
-    name = (f"{args.env}_{args.model}" + (f"_smoothing{args.smoothing}" if args.smoothing else "")
+    name = (f"{args.env}_{args.model}" + (f"_demos{args.demos}" if args.demos != 1 else "")
+            + (f"_smoothing{args.smoothing}" if args.smoothing else "")
             + (f"_epochs{args.epochs}" if args.epochs != 200 else "")
             + ("_saelbo" if args.lambda_f else "")
             + ("_" + "_".join(args.mi_critics) if args.lambda_f and args.mi_critics != list(MI_CRITICS[:2]) else "")

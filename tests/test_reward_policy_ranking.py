@@ -38,3 +38,15 @@ def test_a_masked_fall_is_worth_nothing_after_it_and_an_absorbing_one_its_tail()
     assert masked == pytest.approx(-(1 - 0.9**10) / 0.1)
     assert absorbing == pytest.approx(masked - 2.0 * 0.9**10 / 0.1)
     assert rpr.value(r, fell=False, absorbing=-2.0, gamma=0.9) == pytest.approx(masked)
+
+
+def test_log_q_table_places_each_policy_in_the_experts_iqr_units_and_flags_pairs_above_the_expert():
+    expert = torch.arange(101, dtype=torch.float64)  # median 50, IQR 50 (quartiles 25 and 75), 99 % quantile 99
+    eps = [{"policy": "below"}, {"policy": "above"}]
+    log_q = [torch.full((10,), 0.0), torch.full((10,), 150.0)]
+    lines = rpr._log_q_table(log_q, expert, ["below", "above"], eps)
+    below = next(x for x in lines if x.startswith("| below |"))
+    above = next(x for x in lines if x.startswith("| above |"))
+    # (0 - 50) / 50 = -1 at every quantile, none above the expert's 99 %; (150 - 50) / 50 = 2, all above it
+    assert below == "| below | -1.0 | -1.0 | -1.0 | 0.000 |"
+    assert above == "| above | 2.0 | 2.0 | 2.0 | 1.000 |"
