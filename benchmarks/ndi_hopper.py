@@ -80,6 +80,14 @@ VARIANTS["off-support-relative+expert-units-mi+lambda-f-0.2"] = [*VARIANTS["off-
 # robust shape (benchmarks/results/reward_policy_ranking/Hopper-v5_ebm_demos25.md)
 VARIANTS["demos-25+off-support-relative"] = ["demonstrations.num_trajectories=25", *VARIANTS["off-support-relative"]]
 VARIANTS["demos-25+log-shape+off-support-relative"] = [*VARIANTS["demos-25+off-support-relative"], "reward.shape=log"]
+# plain NDI from one demonstration with the density fitted 20 times longer (16000 updates, 4000 epochs of one
+# 1000-step demonstration, about what the paper's 200 epochs are on 25): the EBM fitted so puts the standing pose
+# 7.6 of the expert's IQRs below its median, and the whole-policy ranking puts the noisy hoppers above standing
+# under log q and, for the two least noisy, under the robust shape too
+# (benchmarks/results/reward_policy_ranking/Hopper-v5_ebm_epochs4000.md)
+VARIANTS["fit-16k-updates+off-support-relative"] = ["density.min_updates=16000", *VARIANTS["off-support-relative"]]
+VARIANTS["fit-16k-updates+log-shape+off-support-relative"] = [*VARIANTS["fit-16k-updates+off-support-relative"],
+                                                              "reward.shape=log"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
 # it the same way, and the pair of rows is the lock-step equivalence check on Hopper
