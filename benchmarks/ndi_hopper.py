@@ -75,19 +75,22 @@ VARIANTS["off-support-relative+expert-units-mi+lambda-f-0.2"] = [*VARIANTS["off-
                                                                   "reward.mi_standardization=critic",
                                                                   "reward.lambda_f=0.2"]
 # the paper's Table 9 and Table 7 protocol, 25 demonstrations, with the default (robust) reward and with the
-# paper's literal log q (its floor at the expert's 1 % quantile minus 20 nats): with the EBM fitted to 25, the
+# paper's literal log q (its floor at the expert's 1 % quantile minus 20 nats) in the expert's spread from its
+# median (reward.shape=log_standardized: the same ranking, rewards of order 1): with the EBM fitted to 25, the
 # whole-policy ranking puts standing still below every hopping policy under log q and above them under the
 # robust shape (benchmarks/results/reward_policy_ranking/Hopper-v5_ebm_demos25.md)
 VARIANTS["demos-25+off-support-relative"] = ["demonstrations.num_trajectories=25", *VARIANTS["off-support-relative"]]
-VARIANTS["demos-25+log-shape+off-support-relative"] = [*VARIANTS["demos-25+off-support-relative"], "reward.shape=log"]
+VARIANTS["demos-25+log-standardized+off-support-relative"] = [*VARIANTS["demos-25+off-support-relative"],
+                                                               "reward.shape=log_standardized"]
 # plain NDI from one demonstration with the density fitted 20 times longer (16000 updates, 4000 epochs of one
 # 1000-step demonstration, about what the paper's 200 epochs are on 25): the EBM fitted so puts the standing pose
 # 7.6 of the expert's IQRs below its median, and the whole-policy ranking puts the noisy hoppers above standing
-# under log q and, for the two least noisy, under the robust shape too
+# under floored log q (here in the expert's spread, as above) and, in one of two fits, two of them under the
+# robust shape too
 # (benchmarks/results/reward_policy_ranking/Hopper-v5_ebm_epochs4000.md)
 VARIANTS["fit-16k-updates+off-support-relative"] = ["density.min_updates=16000", *VARIANTS["off-support-relative"]]
-VARIANTS["fit-16k-updates+log-shape+off-support-relative"] = [*VARIANTS["fit-16k-updates+off-support-relative"],
-                                                              "reward.shape=log"]
+VARIANTS["fit-16k-updates+log-standardized+off-support-relative"] = [
+    *VARIANTS["fit-16k-updates+off-support-relative"], "reward.shape=log_standardized"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
 # it the same way, and the pair of rows is the lock-step equivalence check on Hopper

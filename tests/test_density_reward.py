@@ -220,6 +220,38 @@ def test_absorbing_modes_and_their_errors():
         DensityRewardShape.from_demonstrations(density, demos, absorbing_quantile=0.9, random_transitions=rand)
 
 
+def test_standardized_log_shape_is_the_literal_log_q_in_spread_units_and_ranks_policies_as_it_does():
+    demos = _near_deterministic_expert()
+    density = _SharpGaussian(3, 1, sigma=0.05)
+    density.fit_standardization(demos["observation"], demos["action"])
+    rand = TensorDict({"observation": torch.rand(200, 3) * 2 - 1, "action": torch.rand(200, 1) * 2 - 1}, [200])
+    log, std = (DensityRewardShape.from_demonstrations(density, demos, kind=k, random_transitions=rand, seed=3)
+                for k in ("log", "log_standardized"))
+    robust = DensityRewardShape.from_demonstrations(density, demos, random_transitions=rand, seed=3)
+    assert std.spread == robust.spread > 0  # the robust shape's unit, the perturbation bound included
+    assert std.log_q_floor == pytest.approx(log.log_q_floor, abs=1e-3)  # the same floor in log q
+    x = torch.cat([torch.linspace(log.log_q_floor - 50.0, std.center + 5.0, 1001), torch.tensor([-1e6])])
+    torch.testing.assert_close(std(x), (log(x) - std.center) / std.spread, rtol=1e-5, atol=1e-4)
+    assert std(torch.tensor([-1e6])).item() == std.floor  # clipped, like the literal reward
+    # both absorbing rewards (perturbed median, random quantile) commute with the affine map
+    assert std.absorbing == pytest.approx((log.absorbing - std.center) / std.spread, rel=1e-4, abs=1e-4)
+    # discounted values with the absorbing tail: an affine map of the literal ones, so the same order
+    g = torch.Generator().manual_seed(0)
+    episodes = [(std.center + 30.0 * torch.randn(int(n), generator=g), bool(fell))
+                for n, fell in ((1000, False), (120, True), (400, True), (1000, False), (30, True))]
+
+    def value(shape, lq, fell):
+        r = shape(lq).double()
+        v = float((0.99 ** torch.arange(r.numel(), dtype=torch.float64) * r).sum())
+        return v + (0.99 ** r.numel() * shape.absorbing / 0.01 if fell else 0.0)
+
+    v_log = [value(log, lq, fell) for lq, fell in episodes]
+    v_std = [value(std, lq, fell) for lq, fell in episodes]
+    assert sorted(range(5), key=v_log.__getitem__) == sorted(range(5), key=v_std.__getitem__)
+    for a, b in zip(v_log, v_std):
+        assert b == pytest.approx((a - std.center / 0.01) / std.spread, rel=1e-4, abs=1e-2)
+
+
 def test_loaded_density_scores_repeatably(tmp_path):
     # spectral normalisation steps its power iteration on every training-mode forward, so a
     # density loaded in training mode scored the same pairs differently each time (0.65 nats on Hopper)

@@ -48,10 +48,17 @@ class RewardShape(str, Enum):
     * ``LOG``: the paper's literal reward ``log q``, clipped below at a floor, the ``floor_quantile``
       of the expert's ``log q`` minus ``floor_margin`` nats (a quantile, not the minimum: the
       lowest expert pair is often the first step of an episode, hundreds of nats below the rest).
+    * ``LOG_STANDARDIZED``: ``LOG`` measured in the robust spread ``s`` from the expert's median
+      ``m``: ``(max(log q, floor) - m) / s``. An affine map of ``LOG``, so with absorbing states
+      (every episode infinite) it ranks every policy as ``LOG`` does and has the same optimum,
+      while SAC's critic fits rewards of order 1 instead of the hundreds of nats an energy
+      model's ``log q`` spans per step. The MI term is added in these units, so ``lambda_f``
+      weighs it ``s`` times more against ``log q`` than under ``LOG``.
     """
 
     ROBUST = "robust"
     LOG = "log"
+    LOG_STANDARDIZED = "log_standardized"
 
 
 def _f32(x: float) -> float:
@@ -150,6 +157,8 @@ class DensityRewardShape:
         """The ``log q`` at which the reward reaches its floor."""
         if self.kind is RewardShape.LOG:
             return self.floor
+        if self.kind is RewardShape.LOG_STANDARDIZED:
+            return self.center + self.floor * self.spread
         return self.center - ROBUST_FLOOR_SPREADS * self.spread
 
     @property
@@ -172,9 +181,9 @@ class DensityRewardShape:
 
         Keyword Args:
             kind: :class:`RewardShape` (or its value).
-            floor_quantile: ``LOG`` only: the quantile of the expert's ``log q`` the floor is
-                measured from. Default ``0.01``.
-            floor_margin: ``LOG`` only: nats below that quantile. Default ``20``.
+            floor_quantile: ``LOG`` and ``LOG_STANDARDIZED``: the quantile of the expert's
+                ``log q`` the floor is measured from. Default ``0.01``.
+            floor_margin: ``LOG`` and ``LOG_STANDARDIZED``: nats below that quantile. Default ``20``.
             scale: ``ROBUST`` only: a positive factor, or ``"spread"`` (see :attr:`scale`).
                 Default ``1.0``.
             perturbed_log_q: ``log q`` of the expert's pairs under a small perturbation. When
@@ -192,8 +201,11 @@ class DensityRewardShape:
         spread = max((q75 - q25) / 1.349, 1e-3)
         if perturbed_log_q is not None:
             spread = max(spread, center - float(_finite_1d(perturbed_log_q, "perturbed_log_q").median()))
-        if kind is RewardShape.LOG:
-            return cls(kind, center, spread, _f32(float(torch.quantile(log_q, floor_quantile)) - float(floor_margin)))
+        if kind in (RewardShape.LOG, RewardShape.LOG_STANDARDIZED):
+            log_floor = float(torch.quantile(log_q, floor_quantile)) - float(floor_margin)
+            if kind is RewardShape.LOG:
+                return cls(kind, center, spread, _f32(log_floor))
+            return cls(kind, center, spread, _f32((log_floor - center) / spread))
         factor = spread if scale == "spread" else scale
         if isinstance(factor, str) or not (factor > 0 and math.isfinite(factor)):
             raise ValueError(f"scale must be a positive number or 'spread', got {scale!r}.")
@@ -222,7 +234,7 @@ class DensityRewardShape:
         """:meth:`from_log_probs` of ``density``'s ``log q`` on the expert's own pairs.
 
         Keyword Args:
-            spread_noise: ``ROBUST``: the perturbation, in expert standard deviations per
+            spread_noise: ``ROBUST`` and ``LOG_STANDARDIZED``: the perturbation, in expert standard deviations per
                 dimension, whose ``log q`` bounds the spread from below (``perturbed_log_q`` of
                 :meth:`from_log_probs`); ``None``: the interquartile spread alone. Default ``0.1``,
                 the diagnostic's "near the expert" group.
@@ -264,8 +276,8 @@ class DensityRewardShape:
             with density.scoring():
                 return density.log_prob(*perturb_pairs(obs, act, noise, generator=g)).reshape(-1)
 
-        robust = _as_kind(kind) is RewardShape.ROBUST
-        near = perturbed_log_q(spread_noise) if robust and spread_noise is not None else None
+        in_spreads = _as_kind(kind) in (RewardShape.ROBUST, RewardShape.LOG_STANDARDIZED)
+        near = perturbed_log_q(spread_noise) if in_spreads and spread_noise is not None else None
         shape = cls.from_log_probs(log_q, kind=kind, floor_quantile=floor_quantile, floor_margin=floor_margin,
                                    scale=scale, perturbed_log_q=near)
         if absorbing == "floor":
@@ -285,4 +297,6 @@ class DensityRewardShape:
         if self.kind is RewardShape.LOG:
             return log_q.clamp_min(self.log_q_floor)
         z = (log_q - self.center) / self.spread
+        if self.kind is RewardShape.LOG_STANDARDIZED:
+            return z.clamp_min(self.floor)
         return (-self.scale * torch.log1p(torch.nn.functional.softplus(-z))).clamp_min(self.floor)
