@@ -77,8 +77,8 @@ VARIANTS["off-support-relative+expert-units-mi+lambda-f-0.2"] = [*VARIANTS["off-
 # the paper's Table 9 and Table 7 protocol, 25 demonstrations, with the default (robust) reward and with the
 # paper's literal log q (its floor at the expert's 1 % quantile minus 20 nats) in the expert's spread from its
 # median (reward.shape=log_standardized: the same ranking, rewards of order 1): with the EBM fitted to 25, the
-# whole-policy ranking puts standing still below every hopping policy under log q and above them under the
-# robust shape (benchmarks/results/reward_policy_ranking/Hopper-v5_ebm_demos25.md)
+# whole-policy ranking puts standing still below four of the five noisy hoppers under log q and above all five
+# under the robust shape (benchmarks/results/reward_policy_ranking/Hopper-v5_ebm_demos25.md)
 VARIANTS["demos-25+off-support-relative"] = ["demonstrations.num_trajectories=25", *VARIANTS["off-support-relative"]]
 VARIANTS["demos-25+log-standardized+off-support-relative"] = [*VARIANTS["demos-25+off-support-relative"],
                                                                "reward.shape=log_standardized"]

@@ -49,7 +49,8 @@ from torchrl_ndi.data import perturb_pairs, random_policy_transitions
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations, load_expert_policy
 from torchrl_ndi.training import fit_density, make_density_loss
-from torchrl_ndi.transforms import AdaptiveKernelCritic, DensityRewardShape, GaussianKernelCritic, MIReward
+from torchrl_ndi.transforms import (AdaptiveKernelCritic, DensityRewardShape, GaussianKernelCritic, MIReward,
+                                   expert_log_probs)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sac_throughput import report_header  # noqa: E402
@@ -315,9 +316,7 @@ def main(argv=None) -> None:
              "protocol, the fall's bootstrap masked, no tail). Per step: mean reward per transition. "
              "Expert actions: the robust reward per step of the visited states with the expert's own action.", ""]
     lines += _value_table(rows, base, policies, eps, expert_actions=True)
-    with torch.no_grad():
-        expert_log_q = density.log_prob(demos["observation"], demos["action"]).reshape(-1)
-    lines += [""] + _log_q_table(log_q, expert_log_q, policies, eps)
+    lines += [""] + _log_q_table(log_q, expert_log_probs(density, demos), policies, eps)
     if mi:
         lines += ["", f"With the SAELBO's MI reward: the default reward ({DEFAULT_SHAPE}) plus `lambda_f * r_f`, "
                   f"`r_f` on each policy's own transitions, its marginals {args.marginal_samples} transitions of "
