@@ -91,6 +91,11 @@ VARIANTS["demos-25+log-standardized+off-support-relative"] = [*VARIANTS["demos-2
 VARIANTS["fit-16k-updates+off-support-relative"] = ["density.min_updates=16000", *VARIANTS["off-support-relative"]]
 VARIANTS["fit-16k-updates+log-standardized+off-support-relative"] = [
     *VARIANTS["fit-16k-updates+off-support-relative"], "reward.shape=log_standardized"]
+# the same fit with floored log q's floor turned into a slope (reward.shape=log_soft_floor): the floored run above
+# stood near the floor (a random policy's pairs: 24 % on it), with nothing pointing back to the expert's states;
+# above the floor the soft floor is the same reward, below it ROBUST's -log slope
+VARIANTS["fit-16k-updates+log-soft-floor+off-support-relative"] = [
+    *VARIANTS["fit-16k-updates+off-support-relative"], "reward.shape=log_soft_floor"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
 # it the same way, and the pair of rows is the lock-step equivalence check on Hopper

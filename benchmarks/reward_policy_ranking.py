@@ -173,6 +173,9 @@ def shapes(density, demos, random_transitions) -> dict[str, Column]:
         for absorbing in ("floor", "perturbed"):
             out[f"{kind}/{absorbing}"] = Column(DensityRewardShape.from_demonstrations(
                 density, demos, kind=kind, absorbing=absorbing, seed=0))
+    for kind in ("log_standardized", "log_soft_floor"):
+        out[f"{kind}/off_support"] = Column(DensityRewardShape.from_demonstrations(
+            density, demos, kind=kind, absorbing="off_support", random_transitions=random_transitions, seed=0))
     out[DEFAULT_SHAPE] = Column(DensityRewardShape.from_demonstrations(
         density, demos, absorbing="off_support", random_transitions=random_transitions, seed=0))
     out[MASKED_SHAPE] = Column(out["log/floor"].shape, masked=True)
@@ -300,7 +303,9 @@ def main(argv=None) -> None:
         step = [float(r.mean()) for r in r_eps]
         rho = spearmanr([e["return"] for e in eps], vals).statistic
         step_ea = [float(shape(lq).mean()) for lq in log_q_expert_action]
+        r_random = torch.cat([r for r, e in zip(r_eps, eps) if e["policy"] == "random"])
         rows[sname] = {"spearman": float(rho), "values": vals, "step": step, "step_expert_action": step_ea,
+                       "random_at_floor": float((r_random <= shape.floor).double().mean()),
                        "shape": dataclasses.asdict(shape)}
     policies = list(dict.fromkeys(e["policy"] for e in eps))
     _, _, header = report_header("Imitation value of whole policies against the task's return",
@@ -325,6 +330,8 @@ def main(argv=None) -> None:
         lines += _value_table(rows, [s for s in rows if "MI" in s], policies, eps, mi=mi)
     lines += ["", "Medians over episodes. Spearman rank correlation of value with task return, all episodes:", ""]
     lines += [f"- {s}: {r['spearman']:.3f}" for s, r in rows.items()]
+    lines += ["", "Share of the random policy's pairs on each reward's floor (where it has no slope):", ""]
+    lines += [f"- {s}: {r['random_at_floor']:.3f}" for s, r in rows.items() if "MI" not in s]
     lines += ["", "Policies ranked by median value (best first):", ""]
     for sname, r in rows.items():
         med = {n: np.median([r["values"][i] for i, e in enumerate(eps) if e["policy"] == n]) for n in policies}

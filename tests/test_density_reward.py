@@ -252,6 +252,37 @@ def test_standardized_log_shape_is_the_literal_log_q_in_spread_units_and_ranks_p
         assert b == pytest.approx((a - std.center / 0.01) / std.spread, rel=1e-4, abs=1e-2)
 
 
+def test_soft_floor_shape_is_the_standardized_log_above_its_knee_and_keeps_a_slope_below():
+    demos = _near_deterministic_expert()
+    density = _SharpGaussian(3, 1, sigma=0.05)
+    density.fit_standardization(demos["observation"], demos["action"])
+    std, soft = (DensityRewardShape.from_demonstrations(density, demos, kind=k, absorbing="perturbed", seed=3)
+                 for k in ("log_standardized", "log_soft_floor"))
+    assert soft.knee == std.floor and soft.spread == std.spread and soft.center == std.center
+    above = torch.linspace(std.log_q_floor, std.center + 5.0, 501)
+    torch.testing.assert_close(soft(above), std(above), rtol=0, atol=1e-5)  # the same reward above the knee
+    below = torch.linspace(std.log_q_floor - 1e4 * std.spread, std.log_q_floor, 2001)
+    r = soft(below)
+    assert bool((r[1:] > r[:-1]).all())  # strictly increasing: no flat floor, where std is flat
+    assert bool((std(below) == std.floor).all())
+    # r = f - log(1 + f - z) below the knee f, bounded far below it
+    z = (below - soft.center) / soft.spread
+    torch.testing.assert_close(r, soft.knee - torch.log1p(soft.knee - z), rtol=0, atol=1e-3)
+    assert soft(torch.tensor([-1e30])).item() == soft.floor == pytest.approx(soft.knee - math.log1p(1e6))
+    # its slope is continuous at the knee: one spread below it costs about one unit
+    eps = 1e-2 * soft.spread
+    knee_lq = soft.center + soft.knee * soft.spread
+    at = torch.tensor([knee_lq - eps, knee_lq, knee_lq + eps], dtype=torch.float64)
+    d = soft(at).diff() / 1e-2  # per spread of log q
+    torch.testing.assert_close(d, torch.ones(2, dtype=torch.float64), rtol=0, atol=2e-2)
+    # the perturbed absorbing reward is the perturbed median's reward, off the flat floor
+    assert soft.floor < soft.absorbing <= std.absorbing + 1e-6
+    with pytest.raises(ValueError, match="knee"):
+        DensityRewardShape(soft.kind, soft.center, soft.spread, soft.floor)  # the soft floor needs its knee
+    with pytest.raises(ValueError, match="knee"):
+        DensityRewardShape(std.kind, std.center, std.spread, std.floor, knee=-3.0)
+
+
 def test_loaded_density_scores_repeatably(tmp_path):
     # spectral normalisation steps its power iteration on every training-mode forward, so a
     # density loaded in training mode scored the same pairs differently each time (0.65 nats on Hopper)

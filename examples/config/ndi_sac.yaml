@@ -34,12 +34,13 @@ reward:
   shape: robust         # robust: -log(1 + softplus(-z)), z = (log q - expert median) / expert spread, sloped
                         # everywhere, in (-13.8, 0]; log: the paper's literal log q, floored (docs: design);
                         # log_standardized: that log q in the expert's spread from its median (same ranking,
-                        # rewards of order 1 for the critic where an energy model's log q spans hundreds of nats)
-  spread_noise: 0.1     # shape=robust|log_standardized: the spread is at least the log q drop under this much noise (expert stds),
+                        # rewards of order 1 for the critic where an energy model's log q spans hundreds of nats);
+                        # log_soft_floor: log_standardized whose floor is a -log slope (linear above it, sloped below)
+  spread_noise: 0.1     # shape=robust|log_standardized|log_soft_floor: the spread is at least the log q drop under this much noise (expert stds),
                         # so a near-deterministic expert does not put every state off its support on the floor
   scale: 1.0            # shape=robust: multiplies the reward; spread: the expert's log q spread (about nats near it)
-  floor_quantile: 0.01  # shape=log|log_standardized: floor = this quantile of the expert's log q - floor_margin
-  floor_margin: 20.0    # shape=log|log_standardized: nats below that quantile
+  floor_quantile: 0.01  # shape=log|log_standardized|log_soft_floor: floor (soft floor: knee) = this quantile of the expert's log q - floor_margin
+  floor_margin: 20.0    # shape=log|log_standardized|log_soft_floor: nats below that quantile
   mi_marginals: recent  # recent: the last 1000 transitions written (the current policy); batch: the sampled batch
   mi_standardization: auto  # the MI critic's units: auto (a kernel critic: the policy's own spread; learned: the
                             # expert's) | critic (the expert's, any critic) | marginals (the policy's own)

@@ -72,7 +72,8 @@ def ndi_reward_from_config(reward: Mapping[str, Any], density: DensityModel, cri
 
     The map ``log q -> reward`` comes from robust statistics of the expert's own ``log q``
     (``reward.shape=log``: the paper's literal, floored ``log q``;
-    ``log_standardized``: that ``log q`` in the expert's robust spread); a fall's reward also reads
+    ``log_standardized``: that ``log q`` in the expert's robust spread; ``log_soft_floor``: the same with
+    a ``-log`` slope below its floor); a fall's reward also reads
     ``random_transitions``, a uniform random policy's pairs, where an untrained learner is
     (``docs/source/design.rst``). Returns the :func:`~torchrl_ndi.transforms.ndi_reward`
     transform and the shape.

@@ -54,11 +54,18 @@ class RewardShape(str, Enum):
       while SAC's critic fits rewards of order 1 instead of the hundreds of nats an energy
       model's ``log q`` spans per step. The MI term is added in these units, so ``lambda_f``
       weighs it ``s`` times more against ``log q`` than under ``LOG``.
+    * ``LOG_SOFT_FLOOR``: ``LOG_STANDARDIZED`` whose floor is a slope instead of a flat line: with
+      ``z = (log q - m) / s`` and ``f`` that shape's floor (in spreads), ``r = z`` for ``z >= f``
+      and ``r = f - log(1 + f - z)`` below it (continuous, with a continuous slope at ``f``),
+      bounded at ``z = f - 1e6``. Above ``f`` it ranks pairs and policies as ``LOG`` does; below
+      it, where a learner's first states often sit, it keeps ``ROBUST``'s ``-log`` slope toward
+      the expert's support, so those states are not all worth the same.
     """
 
     ROBUST = "robust"
     LOG = "log"
     LOG_STANDARDIZED = "log_standardized"
+    LOG_SOFT_FLOOR = "log_soft_floor"
 
 
 def _f32(x: float) -> float:
@@ -129,6 +136,8 @@ class DensityRewardShape:
         absorbing: the absorbing state's reward (after a fall; see
             :class:`~torchrl_ndi.transforms.AbsorbingStateReward`), chosen by
             :meth:`from_demonstrations`'s ``absorbing`` (:data:`ABSORBING_MODES`).
+        knee: ``LOG_SOFT_FLOOR`` only: the reward (in spreads from ``center``) below which the
+            shape turns from linear to logarithmic, ``LOG_STANDARDIZED``'s floor.
 
     Examples:
         >>> import torch
@@ -145,8 +154,12 @@ class DensityRewardShape:
     floor: float
     absorbing: float | None = None
     scale: float = 1.0
+    knee: float | None = None
 
     def __post_init__(self) -> None:
+        if (self.knee is None) != (self.kind is not RewardShape.LOG_SOFT_FLOOR):
+            raise ValueError(f"knee is set for kind {RewardShape.LOG_SOFT_FLOOR.value!r} and only for it "
+                             f"(kind {self.kind.value!r}, knee {self.knee}).")
         if self.absorbing is None:
             object.__setattr__(self, "absorbing", self.floor)
         if self.absorbing < self.floor:
@@ -159,6 +172,8 @@ class DensityRewardShape:
             return self.floor
         if self.kind is RewardShape.LOG_STANDARDIZED:
             return self.center + self.floor * self.spread
+        if self.kind is RewardShape.LOG_SOFT_FLOOR:
+            return self.center + (self.knee - ROBUST_FLOOR_SPREADS) * self.spread
         return self.center - ROBUST_FLOOR_SPREADS * self.spread
 
     @property
@@ -181,9 +196,10 @@ class DensityRewardShape:
 
         Keyword Args:
             kind: :class:`RewardShape` (or its value).
-            floor_quantile: ``LOG`` and ``LOG_STANDARDIZED``: the quantile of the expert's
-                ``log q`` the floor is measured from. Default ``0.01``.
-            floor_margin: ``LOG`` and ``LOG_STANDARDIZED``: nats below that quantile. Default ``20``.
+            floor_quantile: ``LOG``, ``LOG_STANDARDIZED`` and ``LOG_SOFT_FLOOR``: the quantile of the
+                expert's ``log q`` the floor (the knee) is measured from. Default ``0.01``.
+            floor_margin: ``LOG``, ``LOG_STANDARDIZED`` and ``LOG_SOFT_FLOOR``: nats below that quantile.
+                Default ``20``.
             scale: ``ROBUST`` only: a positive factor, or ``"spread"`` (see :attr:`scale`).
                 Default ``1.0``.
             perturbed_log_q: ``log q`` of the expert's pairs under a small perturbation. When
@@ -201,11 +217,14 @@ class DensityRewardShape:
         spread = max((q75 - q25) / 1.349, 1e-3)
         if perturbed_log_q is not None:
             spread = max(spread, center - float(_finite_1d(perturbed_log_q, "perturbed_log_q").median()))
-        if kind in (RewardShape.LOG, RewardShape.LOG_STANDARDIZED):
+        if kind is not RewardShape.ROBUST:
             log_floor = float(torch.quantile(log_q, floor_quantile)) - float(floor_margin)
             if kind is RewardShape.LOG:
                 return cls(kind, center, spread, _f32(log_floor))
-            return cls(kind, center, spread, _f32((log_floor - center) / spread))
+            knee = _f32((log_floor - center) / spread)
+            if kind is RewardShape.LOG_STANDARDIZED:
+                return cls(kind, center, spread, knee)
+            return cls(kind, center, spread, _f32(knee - math.log1p(ROBUST_FLOOR_SPREADS)), knee=knee)
         factor = spread if scale == "spread" else scale
         if isinstance(factor, str) or not (factor > 0 and math.isfinite(factor)):
             raise ValueError(f"scale must be a positive number or 'spread', got {scale!r}.")
@@ -234,7 +253,7 @@ class DensityRewardShape:
         """:meth:`from_log_probs` of ``density``'s ``log q`` on the expert's own pairs.
 
         Keyword Args:
-            spread_noise: ``ROBUST`` and ``LOG_STANDARDIZED``: the perturbation, in expert standard deviations per
+            spread_noise: every kind but ``LOG``: the perturbation, in expert standard deviations per
                 dimension, whose ``log q`` bounds the spread from below (``perturbed_log_q`` of
                 :meth:`from_log_probs`); ``None``: the interquartile spread alone. Default ``0.1``,
                 the diagnostic's "near the expert" group.
@@ -276,7 +295,7 @@ class DensityRewardShape:
             with density.scoring():
                 return density.log_prob(*perturb_pairs(obs, act, noise, generator=g)).reshape(-1)
 
-        in_spreads = _as_kind(kind) in (RewardShape.ROBUST, RewardShape.LOG_STANDARDIZED)
+        in_spreads = _as_kind(kind) is not RewardShape.LOG
         near = perturbed_log_q(spread_noise) if in_spreads and spread_noise is not None else None
         shape = cls.from_log_probs(log_q, kind=kind, floor_quantile=floor_quantile, floor_margin=floor_margin,
                                    scale=scale, perturbed_log_q=near)
@@ -299,4 +318,7 @@ class DensityRewardShape:
         z = (log_q - self.center) / self.spread
         if self.kind is RewardShape.LOG_STANDARDIZED:
             return z.clamp_min(self.floor)
+        if self.kind is RewardShape.LOG_SOFT_FLOOR:
+            soft = self.knee - torch.log1p((self.knee - z).clamp_min(0.0))
+            return torch.where(z >= self.knee, z, soft).clamp_min(self.floor)
         return (-self.scale * torch.log1p(torch.nn.functional.softplus(-z))).clamp_min(self.floor)
