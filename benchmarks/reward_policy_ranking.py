@@ -27,6 +27,9 @@ Usage::
     python benchmarks/reward_policy_ranking.py --smoothing 0.5 --out benchmarks/results/reward_policy_ranking
     python benchmarks/reward_policy_ranking.py --lambda-f 0.005 0.1 1 --out benchmarks/results/reward_policy_ranking
     python benchmarks/reward_policy_ranking.py --demos 25 --out benchmarks/results/reward_policy_ranking
+    python benchmarks/reward_policy_ranking.py --model ebm --epochs 4000 --seed 1 --out benchmarks/results/reward_policy_ranking
+
+A seed other than 0 (the demonstration, the fit and the rollouts) is appended to the file name (``_seed1``).
 """
 from __future__ import annotations
 
@@ -340,6 +343,7 @@ def main(argv=None) -> None:
     name = (f"{args.env}_{args.model}" + (f"_demos{args.demos}" if args.demos != 1 else "")
             + (f"_smoothing{args.smoothing}" if args.smoothing else "")
             + (f"_epochs{args.epochs}" if args.epochs != 200 else "")
+            + (f"_seed{args.seed}" if args.seed else "")
             + ("_saelbo" if args.lambda_f else "")
             + ("_" + "_".join(args.mi_critics) if args.lambda_f and args.mi_critics != list(MI_CRITICS[:2]) else "")
             + (f"_{args.tag}" if args.tag else ""))
