@@ -17,6 +17,8 @@ scores every episode under each reward shape, and reports
   own transitions with that policy's pooled occupancy as the marginals (the paper's "current
   policy's state marginals"), for the fixed and the adaptive kernel critic: how large ``lambda_f``
   must be before the objective stops preferring standing still;
+- with ``--occupancy-entropy``, the same with the state-occupancy entropy of NDI's objective measured by
+  nearest neighbours (``OccupancyEntropyReward``) added, each policy's own pooled states its occupancy;
 - the paper's literal protocol as the stable-baselines SAC it ran on sees it: ``log q`` floored, a
   fall's bootstrap masked (worth 0 forever, no absorbing state; column ``log/masked``).
 
@@ -27,6 +29,7 @@ Usage::
     python benchmarks/reward_policy_ranking.py --smoothing 0.5 --out benchmarks/results/reward_policy_ranking
     python benchmarks/reward_policy_ranking.py --lambda-f 0.005 0.1 1 --out benchmarks/results/reward_policy_ranking
     python benchmarks/reward_policy_ranking.py --demos 25 --out benchmarks/results/reward_policy_ranking
+    python benchmarks/reward_policy_ranking.py --occupancy-entropy 0.5 1 --out benchmarks/results/reward_policy_ranking
     python benchmarks/reward_policy_ranking.py --model ebm --epochs 4000 --seed 1 --out benchmarks/results/reward_policy_ranking
 
 A seed other than 0 (the demonstration, the fit and the rollouts) is appended to the file name (``_seed1``).
@@ -53,7 +56,7 @@ from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations, load_expert_policy
 from torchrl_ndi.training import fit_density, make_density_loss
 from torchrl_ndi.transforms import (AdaptiveKernelCritic, DensityRewardShape, GaussianKernelCritic, MIReward,
-                                   expert_log_probs)
+                                   OccupancyEntropyReward, expert_log_probs)
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sac_throughput import report_header  # noqa: E402
@@ -168,6 +171,7 @@ class Column:
     masked: bool = False
     critic: str | None = None
     lambda_f: float = 0.0
+    entropy: float = 0.0
 
 
 def shapes(density, demos, random_transitions) -> dict[str, Column]:
@@ -214,6 +218,24 @@ def mi_terms(eps: list[dict], critic_kind: str, obs_dim: int, gamma: float, marg
     return out
 
 
+#: the shapes to which --occupancy-entropy columns add the measured occupancy entropy
+ENTROPY_SHAPES = (DEFAULT_SHAPE, "log_standardized/off_support", "log_soft_floor/off_support")
+
+
+def entropy_terms(eps: list[dict], expert_states: torch.Tensor, seed: int) -> list[torch.Tensor]:
+    """The occupancy entropy's per-state term in nats (weight 1, unit 1) of every episode's next states, the
+    occupancy being the pooled next states of the episode's own policy (``OccupancyEntropyReward.reward``)."""
+    torch.manual_seed(seed)
+    term = OccupancyEntropyReward(expert_states.shape[-1]).fit_expert(expert_states, seed=seed)
+    out: list[torch.Tensor | None] = [None] * len(eps)
+    for name in dict.fromkeys(e["policy"] for e in eps):
+        idx = [i for i, e in enumerate(eps) if e["policy"] == name]
+        pooled = torch.cat([eps[i]["next_obs"] for i in idx])
+        for i in idx:
+            out[i] = term.reward(eps[i]["next_obs"], occupancy_states=pooled).reshape(-1)
+    return out
+
+
 def value(r: torch.Tensor, fell: bool, absorbing: float, gamma: float) -> float:
     disc = gamma ** torch.arange(r.numel(), dtype=torch.float64)
     v = float((disc * r.double()).sum())
@@ -223,9 +245,11 @@ def value(r: torch.Tensor, fell: bool, absorbing: float, gamma: float) -> float:
 
 
 def _value_table(rows: dict, names: list[str], policies: list[str], eps: list[dict], *,
-                 expert_actions: bool = False, mi: dict | None = None) -> list[str]:
+                 expert_actions: bool = False, mi: dict | None = None,
+                 entropy: list[torch.Tensor] | None = None) -> list[str]:
     """One markdown row per policy: its episodes' medians of return, length, falls and each value."""
     extra = ["robust, expert actions (per step)"] if expert_actions else [f"r_f {c} (per step)" for c in mi or {}]
+    extra += ["entropy term, nats per step"] if entropy is not None else []
     lines = ["| policy | task return | length | fell | " + " | ".join(f"{s} value (per step)" for s in names)
              + "".join(f" | {x}" for x in extra) + " |",
              "|---|---|---|---|" + "---|" * (len(names) + len(extra))]
@@ -236,6 +260,7 @@ def _value_table(rows: dict, names: list[str], policies: list[str], eps: list[di
         if expert_actions:
             cells.append(f"{np.median([rows['robust/floor']['step_expert_action'][i] for i in idx]):.2f}")
         cells += [f"{np.median([float(mi[c][i].mean()) for i in idx]):.2f}" for c in mi or {}]
+        cells += [f"{np.median([float(entropy[i].mean()) for i in idx]):.2f}"] if entropy is not None else []
         lines.append(f"| {name} | {np.median([eps[i]['return'] for i in idx]):.0f} | "
                      f"{np.median([eps[i]['length'] for i in idx]):.0f} | {sum(eps[i]['fell'] for i in idx)}/{len(idx)} | "
                      + " | ".join(cells) + " |")
@@ -278,6 +303,9 @@ def main(argv=None) -> None:
                    help="the MI critics of the --lambda-f columns")
     p.add_argument("--marginal-samples", type=int, default=1000,
                    help="transitions of a policy's pooled occupancy that stand for its marginals in r_f")
+    p.add_argument("--occupancy-entropy", type=float, nargs="*", default=[],
+                   help="add the occupancy entropy measured by nearest neighbours at these weights (nats against "
+                        "log q's) to the shapes " + ", ".join(ENTROPY_SHAPES))
     p.add_argument("--tag", default="", help="appended to the result's file name (a second set of weights, say)")
     p.add_argument("--out", type=Path, required=True)
     args = p.parse_args(argv)
@@ -298,9 +326,13 @@ def main(argv=None) -> None:
     for critic, lam in ((c, lam) for c in mi for lam in args.lambda_f):
         all_shapes[f"{DEFAULT_SHAPE}+{critic} MI {lam:g}"] = Column(all_shapes[DEFAULT_SHAPE].shape, critic=critic,
                                                                     lambda_f=lam)
+    ent = entropy_terms(eps, demos["observation"], args.seed) if args.occupancy_entropy else None
+    for sname, w in ((s, w) for w in args.occupancy_entropy for s in ENTROPY_SHAPES):
+        all_shapes[f"{sname}+entropy {w:g}"] = dataclasses.replace(all_shapes[sname], entropy=w)
     for sname, col in all_shapes.items():
         shape = col.shape
-        r_eps = [shape(lq) + (col.lambda_f * mi[col.critic][i] if col.critic else 0.0) for i, lq in enumerate(log_q)]
+        r_eps = [shape(lq) + (col.lambda_f * mi[col.critic][i] if col.critic else 0.0)
+                 + (col.entropy * shape.reward_per_nat * ent[i] if col.entropy else 0.0) for i, lq in enumerate(log_q)]
         tail = 0.0 if col.masked else shape.absorbing
         vals = [value(r, e["fell"], tail, args.gamma) for r, e in zip(r_eps, eps)]
         step = [float(r.mean()) for r in r_eps]
@@ -313,7 +345,7 @@ def main(argv=None) -> None:
     policies = list(dict.fromkeys(e["policy"] for e in eps))
     _, _, header = report_header("Imitation value of whole policies against the task's return",
                                  "reward_policy_ranking.py", threads=1)
-    base = [s for s in rows if "MI" not in s]
+    base = [s for s in rows if "MI" not in s and "entropy" not in s]
     lines = header + ["",
              f"{args.env}, density {args.model} on {args.demos} demonstration{'s' if args.demos > 1 else ''} (seed {args.seed}"
              + (f", fitted to 10 copies with noise {args.smoothing} expert std" if args.smoothing else "")
@@ -331,10 +363,16 @@ def main(argv=None) -> None:
                   "the policy's pooled episodes; `r_f` per step is its mean over the policy's transitions "
                   "(lambda_f = 1).", ""]
         lines += _value_table(rows, [s for s in rows if "MI" in s], policies, eps, mi=mi)
+    if ent is not None:
+        lines += ["", "With the occupancy entropy measured (`OccupancyEntropyReward`: 5-nearest-neighbour distances "
+                  "among 1000 of the policy's pooled next states, in expert stds, 0 at the expert's spread) added "
+                  "at weight w, in nats against log q's, converted to each shape's units by its `reward_per_nat`; "
+                  "the last column is the term per step in nats (w = 1).", ""]
+        lines += _value_table(rows, [s for s in rows if "entropy" in s], policies, eps, entropy=ent)
     lines += ["", "Medians over episodes. Spearman rank correlation of value with task return, all episodes:", ""]
     lines += [f"- {s}: {r['spearman']:.3f}" for s, r in rows.items()]
     lines += ["", "Share of the random policy's pairs on each reward's floor (where it has no slope):", ""]
-    lines += [f"- {s}: {r['random_at_floor']:.3f}" for s, r in rows.items() if "MI" not in s]
+    lines += [f"- {s}: {r['random_at_floor']:.3f}" for s, r in rows.items() if s in base]
     lines += ["", "Policies ranked by median value (best first):", ""]
     for sname, r in rows.items():
         med = {n: np.median([r["values"][i] for i, e in enumerate(eps) if e["policy"] == n]) for n in policies}
@@ -345,6 +383,7 @@ def main(argv=None) -> None:
             + (f"_epochs{args.epochs}" if args.epochs != 200 else "")
             + (f"_seed{args.seed}" if args.seed else "")
             + ("_saelbo" if args.lambda_f else "")
+            + ("_entropy" if args.occupancy_entropy else "")
             + ("_" + "_".join(args.mi_critics) if args.lambda_f and args.mi_critics != list(MI_CRITICS[:2]) else "")
             + (f"_{args.tag}" if args.tag else ""))
     atomic_write_text("\n".join(lines) + "\n", args.out / f"{name}.md")

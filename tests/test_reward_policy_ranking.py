@@ -50,3 +50,16 @@ def test_log_q_table_places_each_policy_in_the_experts_iqr_units_and_flags_pairs
     # (0 - 50) / 50 = -1 at every quantile, none above the expert's 99 %; (150 - 50) / 50 = 2, all above it
     assert below == "| below | -1.0 | -1.0 | -1.0 | 0.000 |"
     assert above == "| above | 2.0 | 2.0 | 2.0 | 1.000 |"
+
+
+def test_entropy_term_charges_a_policy_that_jitters_in_place_and_not_one_spread_like_the_expert():
+    g = torch.Generator().manual_seed(1)
+    expert = torch.randn(1200, 4, generator=g)
+    like_expert = torch.randn(1200, 4, generator=g)
+    jitter = 0.01 * torch.randn(1200, 4, generator=g)
+    eps = _episodes("like-expert", like_expert) + _episodes("jitter", jitter)
+    ent = rpr.entropy_terms(eps, expert, seed=0)
+    assert all(t.shape == (599,) for t in ent)
+    assert abs(float(torch.cat(ent[:2]).mean())) < 0.6  # the expert's spread: about 0 nats
+    # 100 times narrower in 4 dimensions: about 4 log 100 = 18 nats a step less
+    assert float(torch.cat(ent[2:]).mean()) == pytest.approx(-4 * 4.605, rel=0.1)

@@ -11,6 +11,7 @@ from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_ndi.transforms.absorbing import AbsorbingStateReward
 from torchrl_ndi.transforms.mi_reward import MIReward
+from torchrl_ndi.transforms.occupancy_entropy_reward import OccupancyEntropyReward
 
 __all__ = ["EvaluationResult", "evaluate_policy"]
 
@@ -92,7 +93,7 @@ def evaluate_policy(
         # one-step episode is not a batch of one
         with contextlib.ExitStack() as stack:
             for part in _parts(imitation_reward):
-                if isinstance(part, MIReward):
+                if isinstance(part, (MIReward, OccupancyEntropyReward)):
                     stack.enter_context(part.own_marginals())
             scored = imitation_reward(torch.cat(rollouts, 0).clone())["next", "reward"].reshape(-1)
         imitation = [chunk.sum().item() for chunk in torch.split(scored, lengths)]

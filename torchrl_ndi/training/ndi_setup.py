@@ -88,5 +88,8 @@ def ndi_reward_from_config(reward: Mapping[str, Any], density: DensityModel, cri
                            mi_marginals=reward["mi_marginals"],
                            # .get: the configs of runs started before the option existed lack it
                            mi_standardization=reward.get("mi_standardization", "auto"),
-                           cache_density_reward=reward["cache_density"])
+                           cache_density_reward=reward["cache_density"],
+                           # .get: the configs of runs started before the option existed lack it
+                           occupancy_entropy=reward.get("occupancy_entropy", 0.0),
+                           expert_states=demonstrations["observation"])
     return transform, shape

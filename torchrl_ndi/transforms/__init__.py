@@ -5,6 +5,7 @@ from torchrl_ndi.transforms.density_reward import DensityReward
 from torchrl_ndi.transforms.discriminator_reward import DiscriminatorReward, DiscriminatorRewardForm
 from torchrl_ndi.transforms.mi_reward import MIMarginals, MIReward, MIStandardization, mi_reward_terms
 from torchrl_ndi.transforms.ndi_reward import density_reward_floor, ndi_reward
+from torchrl_ndi.transforms.occupancy_entropy_reward import OccupancyEntropyReward, knn_log_distances
 from torchrl_ndi.transforms.per_seed import PerSeedTransform
 from torchrl_ndi.transforms.reward_shape import ABSORBING_MODES, DensityRewardShape, RewardShape, expert_log_probs
 from torchrl_ndi.transforms.support_reward import SupportReward, median_sigma
@@ -29,6 +30,8 @@ __all__ = [
     "MIReward",
     "MIMarginals",
     "MIStandardization",
+    "OccupancyEntropyReward",
+    "knn_log_distances",
     "RewardMode",
     "RewardTermTransform",
     "density_reward_floor",

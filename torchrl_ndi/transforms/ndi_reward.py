@@ -11,6 +11,7 @@ from torchrl_ndi.transforms.absorbing import AbsorbingStateReward
 from torchrl_ndi.nn.critics import MICritic
 from torchrl_ndi.transforms.density_reward import DensityReward
 from torchrl_ndi.transforms.mi_reward import MIMarginals, MIReward, MIStandardization
+from torchrl_ndi.transforms.occupancy_entropy_reward import OccupancyEntropyReward
 from torchrl_ndi.transforms.reward_shape import DensityRewardShape, RewardShape, expert_log_probs
 
 __all__ = ["ndi_reward", "density_reward_floor"]
@@ -61,8 +62,10 @@ def ndi_reward(
     mi_marginals: MIMarginals | str = MIMarginals.RECENT,
     mi_standardization: MIStandardization | str = MIStandardization.AUTO,
     cache_density_reward: bool = True,
+    occupancy_entropy: float = 0.0,
+    expert_states: torch.Tensor | None = None,
 ) -> Compose:
-    """``Compose(DensityReward, MIReward[, AbsorbingStateReward])``: the reward of NDI's phase 2.
+    """``Compose(DensityReward, MIReward[, OccupancyEntropyReward][, AbsorbingStateReward])``: the reward of NDI's phase 2.
 
     The SAC reward of Kim et al. (NeurIPS 2021, Sec. 3) is
     ``log q(s_t, a_t) + lambda_pi r_pi + lambda_f r_f``; ``r_pi`` is SAC's own entropy
@@ -101,6 +104,11 @@ def ndi_reward(
             the MI term, a statistic of the sampled batch, is always computed at sample time.
             Default ``True``: the same rewards, at about 1/256 of the density's cost with batch
             256 (``benchmarks/results/sac_throughput.md``).
+        occupancy_entropy: the weight, in nats against ``log q``'s, of the state-occupancy entropy
+            measured by nearest neighbours (:class:`~torchrl_ndi.transforms.OccupancyEntropyReward`,
+            in the reward's units by ``reward_shape.reward_per_nat``), added beside the SAELBO's MI
+            term. Default ``0``: the paper's reward (the SAELBO alone). Needs ``expert_states``.
+        expert_states: the expert's states, ``[N, D]``: the entropy term's units and its zero.
 
     Examples:
         >>> import torch
@@ -125,6 +133,13 @@ def ndi_reward(
                       cache_key=("next", "density_reward") if cache_density_reward else None),
         MIReward(critic, lambda_f=lambda_f, gamma=gamma, marginals=mi_marginals, standardization=mi_standardization),
     ]
+    if occupancy_entropy > 0:
+        if expert_states is None:
+            raise ValueError("occupancy_entropy > 0 measures states against the expert's: pass expert_states "
+                             "(the demonstrations' observations).")
+        unit = reward_shape.reward_per_nat if reward_shape is not None else 1.0
+        parts.append(OccupancyEntropyReward(expert_states.shape[-1], weight=occupancy_entropy,
+                                            unit=unit).to(expert_states.device).fit_expert(expert_states))
     if absorbing_states:
         floor = reward_shape.absorbing if reward_shape is not None else reward_floor
         clip = reward_shape is None or reward_shape.absorbing_is_floor

@@ -177,6 +177,21 @@ class DensityRewardShape:
         return self.center - ROBUST_FLOOR_SPREADS * self.spread
 
     @property
+    def reward_per_nat(self) -> float:
+        """How much reward one nat of ``log q`` is worth at the expert's median ``log q``.
+
+        ``1`` for ``LOG``; ``1 / spread`` for ``LOG_STANDARDIZED`` and ``LOG_SOFT_FLOOR`` (linear
+        there); the slope of ``ROBUST`` at ``z = 0``, ``scale * (1/2) / (1 + log 2) / spread``. The
+        factor that puts a term measured in nats (an entropy:
+        :class:`~torchrl_ndi.transforms.OccupancyEntropyReward`) in the reward's units.
+        """
+        if self.kind is RewardShape.LOG:
+            return 1.0
+        if self.kind is RewardShape.ROBUST:
+            return self.scale * 0.5 / (1.0 + math.log(2.0)) / self.spread
+        return 1.0 / self.spread
+
+    @property
     def absorbing_is_floor(self) -> bool:
         """Whether the absorbing reward is the floor (then every reward may be clipped at it)."""
         return self.absorbing <= self.floor
