@@ -98,8 +98,9 @@ VARIANTS["fit-16k-updates+log-soft-floor+off-support-relative"] = [
     *VARIANTS["fit-16k-updates+off-support-relative"], "reward.shape=log_soft_floor"]
 # plain NDI with the state-occupancy entropy of NDI's objective measured by nearest neighbours
 # (reward.occupancy_entropy=1: the objective's weight, nats against log q's) beside the SAELBO: with it the
-# whole-policy ranking puts every noisy hopper above standing still for MADE's 200-epoch fit, the deepest trap
-# measured (benchmarks/results/reward_policy_ranking/Hopper-v5_made_entropy.md)
+# whole-policy ranking of MADE's 200-epoch fit, the deepest trap measured, puts four of the five noisy hoppers
+# above a standing controller with action noise and all five above one without (without the term: none)
+# (benchmarks/results/reward_policy_ranking/Hopper-v5_made_entropy.md)
 VARIANTS["off-support-relative+occupancy-entropy"] = [*VARIANTS["off-support-relative"], "reward.occupancy_entropy=1.0"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
