@@ -90,6 +90,7 @@ def test_overrides_beat_presets_and_shared_blocks():
     ({"sac": {"actor_lr": -3e-4}}, "sac.actor_lr=-0.0003: must be a number > 0"),
     ({"sac": {"hidden_sizes": []}}, "sac.hidden_sizes=[]: must be a non-empty list"),
     ({"reward": {"lambda_f": "abc"}}, "reward.lambda_f='abc': must be a number >= 0 (got a str)"),
+    ({"reward": {"occupancy_entropy": -1.0}}, "reward.occupancy_entropy=-1.0: must be a number >= 0"),
     ({"eval": {"interval": 0}}, "eval.interval=0"),
     ({"checkpoint": {"interval": 0}}, "checkpoint.interval=0"),
     ({"sac": {"frames_per_batch": 0}}, "sac.frames_per_batch=0"),

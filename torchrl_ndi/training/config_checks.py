@@ -83,7 +83,7 @@ CONFIG_RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
      r"|[a-z_]+_absorbing_transitions|min_updates)$", _non_negative_int, "an integer >= 0"),
     (r"(^|\.)(lr|[a-z_]+_lr)$", _positive, "a number > 0"),
     (r"(^|\.)(utd_ratio|bandwidth|sigma|fixed_alpha|spread_noise)$", _positive, "a number > 0"),
-    (r"(^|\.)(lambda_f|floor_margin|gradient_penalty|replay_regularization|orthogonal_regularization"
+    (r"(^|\.)(lambda_f|occupancy_entropy|floor_margin|gradient_penalty|replay_regularization|orthogonal_regularization"
      r"|exploration_sigma|saturation_tolerance)$", _non_negative, "a number >= 0"),
     (r"(^|\.)(validation_fraction|floor_quantile|absorbing_quantile|fraction)$", _fraction, "a number in [0, 1)"),
     (r"^reward\.absorbing_reward$", lambda v: v in ABSORBING_MODES, f"one of {', '.join(ABSORBING_MODES)}"),
