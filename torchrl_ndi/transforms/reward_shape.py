@@ -117,7 +117,7 @@ class DensityRewardShape:
     Kim et al. ("Imitation with Neural Density Models", NeurIPS 2021) reward ``log q(s, a)``
     and say nothing of its range. ``log q`` of a density fitted on one demonstration spans
     hundreds to tens of thousands of nats off the expert's support, which swamps the critic and
-    makes a fall cost far more than any imitation error; see :class:`RewardShape` for the two
+    makes a fall cost far more than any imitation error; see :class:`RewardShape` for the
     shapes and ``docs/source/design.rst`` for why ``ROBUST`` is the default.
 
     Build it with :meth:`from_demonstrations`; call it on ``log q``.
