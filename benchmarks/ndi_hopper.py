@@ -237,7 +237,12 @@ def report(args: argparse.Namespace) -> None:
               "every value, and the bound, by -r_abs / (1 - gamma)"
               + (": about 190 for MADE on Hopper-v5 (r_abs about -1.9," if hopper else " (r_abs:")
               + " run folder's reward_diagnostic.md). The lambda-f-0.1 row weighs the MI "
-              "term 20 times more (lambda_f 0.1 instead of 0.005), which scales the bound's MI part alike.", "",
+              "term 20 times more (lambda_f 0.1 instead of 0.005), which scales the bound's MI part alike. The "
+              "log-standardized and log-soft-floor rows reward log q in spreads from the expert's median, so above "
+              "the median a reward is positive (the expert's own pairs: 95 % quantile +0.62 in the fit-16k rows' "
+              "reward_diagnostic.md); the "
+              "occupancy-entropy rows add a term that is positive where the policy's states are more spread "
+              "than the expert's.", "",
               "| row | seeds | last step | last return per seed | best return per seed | steps to 0.9 per seed "
               "| peak Q per seed |",
               "|---|---|---|---|---|---|---|"]
