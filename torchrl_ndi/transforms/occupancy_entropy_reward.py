@@ -89,7 +89,7 @@ class OccupancyEntropyReward(RewardTermTransform):
         >>> from tensordict import TensorDict
         >>> from torchrl_ndi.transforms import OccupancyEntropyReward
         >>> t = OccupancyEntropyReward(3, weight=0.1)
-        >>> t.fit_expert(torch.randn(500, 3))
+        >>> t = t.fit_expert(torch.randn(500, 3))
         >>> def batch(states):
         ...     n = states.shape[0]
         ...     return TensorDict(observation=states, next=TensorDict(observation=states, reward=torch.zeros(n, 1),
