@@ -102,6 +102,12 @@ VARIANTS["fit-16k-updates+log-soft-floor+off-support-relative"] = [
 # above a standing controller with action noise and all five above one without (without the term: none)
 # (benchmarks/results/reward_policy_ranking/Hopper-v5_made_entropy.md)
 VARIANTS["off-support-relative+occupancy-entropy"] = [*VARIANTS["off-support-relative"], "reward.occupancy_entropy=1.0"]
+# the soft-floor row with that entropy term: on the EBM's 4000-epoch fit (seed 1) the whole-policy ranking puts four
+# of the five noisy hoppers above standing still with it, three without
+# (benchmarks/results/reward_policy_ranking/Hopper-v5_ebm_epochs4000_seed1_entropy.md); first run on the seed whose
+# soft-floor run fell to about 250 and stayed there
+VARIANTS["fit-16k-updates+log-soft-floor+off-support-relative+occupancy-entropy"] = [
+    *VARIANTS["fit-16k-updates+log-soft-floor+off-support-relative"], "reward.occupancy_entropy=1.0"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
 # it the same way, and the pair of rows is the lock-step equivalence check on Hopper
