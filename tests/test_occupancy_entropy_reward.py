@@ -105,3 +105,30 @@ def test_ndi_reward_adds_the_entropy_term_in_the_shapes_units():
         ndi_reward(density, GaussianKernelCritic(3), reward_shape=shape, occupancy_entropy=1.0)
     plain = ndi_reward(density, GaussianKernelCritic(3), reward_shape=shape)
     assert "OccupancyEntropyReward" not in [type(x).__name__ for x in plain]  # the paper's reward by default
+
+
+def test_evaluation_scores_its_episodes_against_themselves_and_leaves_the_memory_alone():
+    """Both occupancy-scored terms satisfy the protocol evaluate_policy keys on; an evaluation measures
+    its episodes' entropy among themselves, not against the training memory, which it does not touch."""
+    from torchrl_ndi.envs import POINT_REACH_ID, make_env
+    from torchrl_ndi.training import evaluate_policy
+    from torchrl_ndi.transforms import DensityReward, MIReward, OccupancyScoredTerm
+
+    env = make_env(POINT_REACH_ID, seed=0)
+    dim = env.observation_spec["observation"].shape[-1]
+    g = torch.Generator().manual_seed(0)
+    t = OccupancyEntropyReward(dim, weight=1.0, mode="replace").fit_expert(torch.randn(500, dim, generator=g))
+    assert isinstance(t, OccupancyScoredTerm)
+    assert isinstance(MIReward(GaussianKernelCritic(dim)), OccupancyScoredTerm)
+    assert not isinstance(DensityReward(MADE(dim, 2, hidden_sizes=(8,))), OccupancyScoredTerm)
+    t.on_write(_batch(torch.zeros(200, dim)))  # a crowded memory: scored against it, every state pays the bound
+    memory = t._memory.clone()
+    result = evaluate_policy(env, None, num_episodes=3, max_steps=40, imitation_reward=t)
+    assert torch.equal(t._memory, memory)
+    states = torch.cat([r["next", "observation"] for r in result.rollouts])
+    own = t.reward(states).reshape(-1)  # the episodes against themselves (fewer than memory_size: all of them)
+    expected = torch.stack([chunk.sum() for chunk in torch.split(own, result.lengths.tolist())])
+    torch.testing.assert_close(result.imitation_returns, expected.to(result.imitation_returns.dtype))
+    with torch.no_grad():
+        against_memory = t._term(states, t._memory).sum()
+    assert float(against_memory) > float(expected.sum()) + 1.0  # far from the crowd: the memory would pay more

@@ -10,8 +10,7 @@ from torchrl.envs import EnvBase
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_ndi.transforms.absorbing import AbsorbingStateReward
-from torchrl_ndi.transforms.mi_reward import MIReward
-from torchrl_ndi.transforms.occupancy_entropy_reward import OccupancyEntropyReward
+from torchrl_ndi.transforms.reward_term import OccupancyScoredTerm
 
 __all__ = ["EvaluationResult", "evaluate_policy"]
 
@@ -74,8 +73,9 @@ def evaluate_policy(
         max_steps: step limit of each episode.
         imitation_reward: optional transform (e.g. ``Compose(DensityReward, MIReward)``)
             applied to a copy of the episodes (all together) to score each under the
-            imitation reward; its MI reward's marginals are those episodes
-            (:meth:`~torchrl_ndi.transforms.MIReward.own_marginals`).
+            imitation reward; a part scored against the policy's occupancy (the MI term, the
+            occupancy entropy: :class:`~torchrl_ndi.transforms.OccupancyScoredTerm`) measures
+            them against those episodes, not the training memory.
         exploration_type: defaults to ``DETERMINISTIC`` (the squashed mean action).
     """
     if num_episodes < 1:
@@ -88,12 +88,12 @@ def evaluate_policy(
             lengths.append(rollout.shape[0])
             rollouts.append(rollout)
     if imitation_reward is not None:
-        # all episodes scored together, the MI reward's marginals drawn from them (the evaluated
+        # all episodes scored together, the occupancy-scored terms' marginals drawn from them (the evaluated
         # policy's own occupancy, not the training memory): every visited state counts, and a
         # one-step episode is not a batch of one
         with contextlib.ExitStack() as stack:
             for part in _parts(imitation_reward):
-                if isinstance(part, (MIReward, OccupancyEntropyReward)):
+                if isinstance(part, OccupancyScoredTerm):
                     stack.enter_context(part.own_marginals())
             scored = imitation_reward(torch.cat(rollouts, 0).clone())["next", "reward"].reshape(-1)
         imitation = [chunk.sum().item() for chunk in torch.split(scored, lengths)]

@@ -9,7 +9,7 @@ from torchrl_ndi.transforms.occupancy_entropy_reward import OccupancyEntropyRewa
 from torchrl_ndi.transforms.per_seed import PerSeedTransform
 from torchrl_ndi.transforms.reward_shape import ABSORBING_MODES, DensityRewardShape, RewardShape, expert_log_probs
 from torchrl_ndi.transforms.support_reward import SupportReward, median_sigma
-from torchrl_ndi.transforms.reward_term import RewardMode, RewardTermTransform
+from torchrl_ndi.transforms.reward_term import OccupancyScoredTerm, RewardMode, RewardTermTransform
 
 __all__ = [
     "PerSeedTransform",
@@ -32,6 +32,7 @@ __all__ = [
     "MIStandardization",
     "OccupancyEntropyReward",
     "knn_log_distances",
+    "OccupancyScoredTerm",
     "RewardMode",
     "RewardTermTransform",
     "density_reward_floor",

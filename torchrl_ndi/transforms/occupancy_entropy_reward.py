@@ -42,6 +42,11 @@ def knn_log_distances(queries: torch.Tensor, reference: torch.Tensor, *, k: int,
     return kth.clamp_min(min_distance).log()
 
 
+def _zero_term(states: torch.Tensor) -> torch.Tensor:
+    """A zero term, ``[..., 1]``, for a batch of states ``[..., D]``."""
+    return states.new_zeros(*states.shape[:-1], 1)
+
+
 class OccupancyEntropyReward(RewardTermTransform):
     """Adds ``weight * unit * D * (log eps_k(s_{t+1}) - c)``: the state-occupancy entropy, per state visited.
 
@@ -171,7 +176,7 @@ class OccupancyEntropyReward(RewardTermTransform):
             raise RuntimeError("OccupancyEntropyReward has no expert reference: call fit_expert(expert_states) first.")
         batch_shape = next_states.shape[:-1]
         if self.weight == 0.0:
-            return torch.zeros(*batch_shape, 1, device=next_states.device, dtype=next_states.dtype)
+            return _zero_term(next_states)
         z = (self._check(next_states).reshape(-1, self.state_dim) - self.loc) / self.scale
         ref = z if reference is None or reference.shape[0] <= self.k else reference
         if ref.shape[0] <= self.k:
@@ -234,8 +239,7 @@ class OccupancyEntropyReward(RewardTermTransform):
         """Env path: the state against the memory of the states stepped before it."""
         states = self.read(next_tensordict, self.observation_key)
         with torch.no_grad():
-            term = self._term(states, self._memory) if self._memory.shape[0] > self.k else \
-                torch.zeros(*states.shape[:-1], 1, device=states.device, dtype=states.dtype)
+            term = self._term(states, self._memory) if self._memory.shape[0] > self.k else _zero_term(states)
         if self.weight > 0:
             self._remember(states)
         self._write(next_tensordict, term)

@@ -1,7 +1,9 @@
 """The base of every reward-term transform: reading its inputs, writing its term, its spec."""
 from __future__ import annotations
 
+from contextlib import AbstractContextManager
 from enum import Enum
+from typing import Protocol, runtime_checkable
 
 import torch
 from tensordict import TensorDictBase
@@ -9,7 +11,7 @@ from tensordict.utils import NestedKey
 from torchrl.data import Composite, Unbounded
 from torchrl.envs.transforms import Transform
 
-__all__ = ["RewardMode", "RewardTermTransform", "write_reward", "add_reward_spec", "next_key"]
+__all__ = ["OccupancyScoredTerm", "RewardMode", "RewardTermTransform", "write_reward", "add_reward_spec", "next_key"]
 
 
 class RewardMode(str, Enum):
@@ -22,6 +24,22 @@ class RewardMode(str, Enum):
 
     REPLACE = "replace"
     ADD = "add"
+
+
+@runtime_checkable
+class OccupancyScoredTerm(Protocol):
+    """A reward term that scores a transition against samples of the policy's occupancy.
+
+    Such a term keeps a memory of the policy's recent transitions (the MI term's marginals, the
+    occupancy entropy's recent states). Scoring a set of episodes of one policy apart from training
+    (an evaluation, a diagnostic) must measure them against themselves instead: within
+    ``own_marginals()`` a scored batch is its own occupancy and the memory is neither read nor
+    written. :func:`~torchrl_ndi.training.evaluate_policy` enters it for every part of a reward
+    that has it. Implemented by :class:`~torchrl_ndi.transforms.MIReward` and
+    :class:`~torchrl_ndi.transforms.OccupancyEntropyReward`.
+    """
+
+    def own_marginals(self) -> AbstractContextManager: ...
 
 
 def next_key(key: NestedKey) -> tuple:
