@@ -31,6 +31,7 @@ from torchrl_ndi.training import (
     Checkpointer,
     finish_run,
     density_from_config,
+    diagnose_ndi_reward,
     fit_bc,
     make_collector,
     make_run_logger,
@@ -44,7 +45,6 @@ from torchrl_ndi.training import (
     start_run,
     UpdateSchedule,
 )
-from torchrl_ndi.metrics import diagnose_reward
 
 log = logging.getLogger("ndi_sac")
 
@@ -76,10 +76,8 @@ def main(cfg: DictConfig) -> float:
     train_env = make_env(cfg.env.name, device=device, seed=cfg.seed)
     eval_env = make_env(cfg.env.name, device=device, seed=cfg.seed + 10_000)
     if cfg.reward.diagnose and not (run_dir / "reward_diagnostic.md").exists():  # once per run folder
-        diagnostic = diagnose_reward(reward_transform[0].reward, demos, train_env, floor=reward_shape.floor,
-                                     absorbing=reward_shape.absorbing if cfg.reward.absorbing_states else None,
-                                     random_transitions=random_pairs, seed=cfg.seed,
-                                     mi_reward=reward_transform[1].reward if cfg.reward.lambda_f > 0 else None)
+        diagnostic = diagnose_ndi_reward(cfg.reward, reward_transform, reward_shape, demos, train_env,
+                                         random_transitions=random_pairs, seed=cfg.seed)
         diagnostic.write(run_dir / "reward_diagnostic.md")
         log.info("reward diagnostic (%s), also in %s:\n%s", "passed" if diagnostic.passed else "FAILED",
                  run_dir / "reward_diagnostic.md", diagnostic.to_markdown())

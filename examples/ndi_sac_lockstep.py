@@ -30,10 +30,10 @@ from torchrl_ndi.data import (
 )
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
-from torchrl_ndi.metrics import diagnose_reward
 from torchrl_ndi.training import (
     Checkpointer,
     density_from_config,
+    diagnose_ndi_reward,
     LockstepRecorder,
     LockstepSACAgent,
     make_lockstep_collector,
@@ -74,10 +74,9 @@ def main(cfg: DictConfig) -> list[float]:
                                                random_transitions=random_pairs, seed=seed)
         log.info("seed %d density reward: %s", seed, shape)
         if cfg.reward.diagnose and not (folder / "reward_diagnostic.md").exists():  # once per seed's folder
-            diagnostic = diagnose_reward(reward[0].reward, seed_demos, make_env(cfg.env.name, device=device, seed=seed),
-                                         floor=shape.floor, absorbing=shape.absorbing if cfg.reward.absorbing_states
-                                         else None, random_transitions=random_pairs, seed=seed,
-                                         mi_reward=reward[1].reward if cfg.reward.lambda_f > 0 else None)
+            diagnostic = diagnose_ndi_reward(cfg.reward, reward, shape, seed_demos,
+                                             make_env(cfg.env.name, device=device, seed=seed),
+                                             random_transitions=random_pairs, seed=seed)
             diagnostic.write(folder / "reward_diagnostic.md")
             log.info("seed %d reward diagnostic: %s", seed, "passed" if diagnostic.passed else "FAILED")
         demos.append(seed_demos)

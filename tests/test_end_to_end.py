@@ -87,14 +87,16 @@ def test_baseline_examples_run_and_write_their_policy(tmp_path, script, extra):
 
 
 def test_reward_options_reach_the_run_and_the_diagnostic_is_written(tmp_path):
-    # the paper's literal reward one switch away, the perturbed absorbing reward, expert replay, the reward check
+    # the paper's literal reward one switch away, the perturbed absorbing reward, expert replay, the occupancy
+    # entropy term, the reward check
     _run(tmp_path, "seed=6", "logger.exp_name=options", "density.epochs=5", "density.min_updates=0", "sac.total_frames=300",
          "sac.init_random_frames=200", "eval.interval=300", "reward.shape=log", "reward.absorbing_reward=perturbed",
-         "expert_replay.fraction=0.5", "reward.critic=adaptive")
+         "expert_replay.fraction=0.5", "reward.critic=adaptive", "reward.occupancy_entropy=1.0")
     run_dir = _run_dir(tmp_path, 6, "options")
     report = (run_dir / "reward_diagnostic.md").read_text()
     assert "| expert |" in report and "| random policy |" in report
     assert "MI term (lambda_f * r_f" in report.split("- [")[-1]  # the MI table follows the checks
+    assert "Occupancy entropy term" in report.split("MI term")[-1]  # and the entropy term's table the MI one
     # the adaptive critic's NWJ bound of the policy's recent transitions is logged, and positive
     bounds = [float(line.split(",")[1]) for line in
               (run_dir / "logs" / "scalars" / "train" / "mi_estimate.csv").read_text().split()[1:]]

@@ -132,3 +132,38 @@ def test_evaluation_scores_its_episodes_against_themselves_and_leaves_the_memory
     with torch.no_grad():
         against_memory = t._term(states, t._memory).sum()
     assert float(against_memory) > float(expected.sum()) + 1.0  # far from the crowd: the memory would pay more
+
+
+def test_diagnose_ndi_reward_tables_each_part_the_reward_block_turns_on():
+    """The examples' diagnostic: from the shipped config's reward block, the MI term and the entropy term
+    are tabled exactly when their weights are on, and the absorbing reward when absorbing states are."""
+    from pathlib import Path
+
+    import yaml
+
+    from torchrl_ndi.data import random_policy_transitions
+    from torchrl_ndi.envs import POINT_REACH_ID, make_env
+    from torchrl_ndi.experts import expert_demonstrations
+    from torchrl_ndi.training import diagnose_ndi_reward, mi_critic_from_config, ndi_reward_from_config
+
+    block = yaml.safe_load((Path(__file__).parents[1] / "examples" / "config" / "ndi_sac.yaml").read_text())["reward"]
+    demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=2, seed=0)
+    obs_dim, act_dim = demos["observation"].shape[-1], demos["action"].shape[-1]
+    density = MADE(obs_dim, act_dim, hidden_sizes=(16,))
+    env = make_env(POINT_REACH_ID)
+    rand = random_policy_transitions(env, episodes=2, max_steps=50, seed=0)
+
+    def diagnostic(**overrides):
+        reward = {**block, **overrides}
+        critic = mi_critic_from_config(reward, demos)
+        transform, shape = ndi_reward_from_config(reward, density, critic, demos, gamma=0.99,
+                                                  random_transitions=rand, seed=0)
+        return diagnose_ndi_reward(reward, transform, shape, demos, env, random_transitions=rand, seed=0), shape
+
+    default, shape = diagnostic()
+    assert default.mi_groups and not default.entropy_groups and default.absorbing == shape.absorbing
+    both, _ = diagnostic(occupancy_entropy=1.0)
+    assert [g.name for g in both.entropy_groups] == ["expert", "random policy"]
+    assert any(k.startswith("with the entropy term") for k in both.checks)
+    neither, _ = diagnostic(lambda_f=0.0, absorbing_states=False)
+    assert not neither.mi_groups and not neither.entropy_groups and neither.absorbing is None

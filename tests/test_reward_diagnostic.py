@@ -100,3 +100,32 @@ def test_mi_term_is_tabled_and_a_dominant_one_is_flagged(demos):
     assert "| random policy | 200 |" in d_small.to_markdown().split("MI term")[-1]
     with pytest.raises(ValueError, match="both"):
         small.reward(s, n, marginal_states=s)
+
+
+def test_occupancy_entropy_term_is_tabled_and_one_that_outranks_imitation_is_flagged(demos):
+    # a "random policy" spread five expert stds around the expert's states: it imitates worse (distance
+    # reward) and occupies more (entropy term); a small weight keeps the expert first, a large one does not
+    import torch
+
+    from torchrl_ndi.transforms import OccupancyEntropyReward
+
+    g = torch.Generator().manual_seed(0)
+    spread = demos.clone()
+    std = demos["next", "observation"].std(0)
+    for key in ("observation", ("next", "observation")):
+        spread.set(key, spread.get(key) + 5 * std * torch.randn(spread.get(key).shape, generator=g))
+    dim = demos["observation"].shape[-1]
+    small = OccupancyEntropyReward(dim, weight=1e-3).fit_expert(demos["next", "observation"])
+    large = OccupancyEntropyReward(dim, weight=10.0).fit_expert(demos["next", "observation"])
+    reward, env = _distance_reward(demos), make_env(POINT_REACH_ID)
+    d_small = diagnose_reward(reward, demos, env, random_transitions=spread, entropy_reward=small.reward)
+    d_large = diagnose_reward(reward, demos, env, random_transitions=spread, entropy_reward=large.reward)
+    name = lambda d: next(k for k in d.checks if k.startswith("with the entropy term"))  # noqa: E731
+    assert d_small.checks[name(d_small)] and not d_large.checks[name(d_large)], d_large.to_markdown()
+    assert [e.name for e in d_large.entropy_groups] == ["expert", "random policy"]
+    # the tabled medians are the term of each group's next states measured among themselves
+    assert d_large.entropy_groups[1].median == pytest.approx(
+        float(large.reward(spread["next", "observation"]).quantile(0.5)), rel=1e-4)
+    assert d_large.entropy_groups[1].median > d_large.entropy_groups[0].median + 10.0  # more spread, more entropy
+    assert "Occupancy entropy term" in d_small.to_markdown()
+    assert "Occupancy entropy term" not in diagnose_reward(reward, demos, env, random_transitions=spread).to_markdown()

@@ -52,6 +52,8 @@ class RewardDiagnostic:
     """Share of the random policy's rewards above :attr:`absorbing`, when it is given."""
     mi_groups: list[RewardGroupStatistics] = field(default_factory=list)
     """The MI term's statistics on the expert's and the random policy's transitions, when given."""
+    entropy_groups: list[RewardGroupStatistics] = field(default_factory=list)
+    """The occupancy entropy term's statistics on the expert's and the random policy's next states, when given."""
 
     @property
     def passed(self) -> bool:
@@ -74,6 +76,11 @@ class RewardDiagnostic:
             lines += ["", "MI term (lambda_f * r_f; each group's transitions are their own marginals):", "",
                       "| transitions | n | median | 5 % | 95 % |", "|---|---|---|---|---|"]
             lines += [f"| {g.name} | {g.count} | {g.median:.4g} | {g.q05:.4g} | {g.q95:.4g} |" for g in self.mi_groups]
+        if self.entropy_groups:
+            lines += ["", "Occupancy entropy term (in the reward's units; each group's states are their own occupancy):",
+                      "", "| next states | n | median | 5 % | 95 % |", "|---|---|---|---|---|"]
+            lines += [f"| {g.name} | {g.count} | {g.median:.4g} | {g.q05:.4g} | {g.q95:.4g} |"
+                      for g in self.entropy_groups]
         return "\n".join(lines) + "\n"
 
     def write(self, path: str | os.PathLike) -> Path:
@@ -99,6 +106,7 @@ def diagnose_reward(
     max_steps: int = 1000,
     perturbation_scales: tuple[float, ...] = (0.1, 0.5),
     mi_reward: Callable[[torch.Tensor, torch.Tensor], torch.Tensor] | None = None,
+    entropy_reward: Callable[[torch.Tensor], torch.Tensor] | None = None,
     observation_key: NestedKey = "observation",
     action_key: NestedKey = "action",
     seed: int = 0,
@@ -135,6 +143,12 @@ def diagnose_reward(
             and checked to vary less, within each group (its 5 %-95 % range), than the reward
             falls from the expert's median to the random policy's: a larger one outweighs the
             imitation signal, which ``lambda_f = 0.005`` (the paper's) should not.
+        entropy_reward: a callable ``next_states -> term`` (``[N]`` or ``[N, 1]``) that measures
+            states against themselves as the occupancy, e.g. :meth:`OccupancyEntropyReward.reward
+            <torchrl_ndi.transforms.OccupancyEntropyReward.reward>`; then that term is tabled on the
+            expert's and the random policy's next states, and the expert's median reward plus
+            its median term is checked to stay above the random policy's: a term that reverses that
+            ranking pays a policy for spreading out more than for imitating.
         observation_key, action_key: where ``s`` and ``a`` live.
         seed: seeds the noise and the random policy.
 
@@ -205,7 +219,22 @@ def diagnose_reward(
         width = max(g.q95 - g.q05 for g in mi_stats)
         checks[f"the MI term varies less than the expert-to-random reward gap ({width:.3g} against {gap:.3g})"] = (
             width < gap)
-    return RewardDiagnostic(stats, auc, checks, floor, absorbing, above, mi_stats)
+    entropy_stats = []
+    if entropy_reward is not None:
+        next_observation_key = next_key(observation_key)
+        for name, td in (("expert", demonstrations), ("random policy", rand)):
+            next_states = td.get(next_observation_key, None)
+            if next_states is None:
+                raise KeyError(f"entropy_reward needs {next_observation_key!r} in the {name}'s transitions.")
+            term = torch.as_tensor(entropy_reward(next_states.to(obs.device))).reshape(-1)
+            if not bool(torch.isfinite(term).all()):
+                raise ValueError("The occupancy entropy term is not finite on some states; check its expert fit.")
+            entropy_stats.append(_statistics(name, term.float().cpu(), None))
+        expert_total = stats[0].median + entropy_stats[0].median
+        random_total = stats[-1].median + entropy_stats[-1].median
+        checks[f"with the entropy term the expert still ranks above the random policy (medians {expert_total:.3g} "
+               f"against {random_total:.3g})"] = expert_total > random_total
+    return RewardDiagnostic(stats, auc, checks, floor, absorbing, above, mi_stats, entropy_stats)
 
 
 def _statistics(name: str, r: torch.Tensor, floor: float | None) -> RewardGroupStatistics:

@@ -12,7 +12,8 @@ from torchrl_ndi.training.density_fitting import DENSITY_MODELS, fit_density, ma
 from torchrl_ndi.training.evaluation import EvaluationResult, evaluate_policy
 from torchrl_ndi.training.final_evaluation import finish_run
 from torchrl_ndi.training.policy_selection import PolicyScore, score_policies
-from torchrl_ndi.training.ndi_setup import density_from_config, mi_critic_from_config, ndi_reward_from_config
+from torchrl_ndi.training.ndi_setup import (density_from_config, diagnose_ndi_reward, mi_critic_from_config,
+                                           ndi_reward_from_config)
 from torchrl_ndi.training.red_setup import red_reward_from_config
 from torchrl_ndi.training.gail_setup import GAILDiscriminator
 from torchrl_ndi.training.loop import BestPolicyEvaluator, UpdateSchedule, is_due
@@ -25,4 +26,4 @@ from torchrl_ndi.training.saturation import SaturationStopper
 from torchrl_ndi.training.supervised import FitResult, fit_loss_module, split_data
 from torchrl_ndi.training.value_dice_updater import ValueDICEUpdater
 
-__all__ = ["BestPolicyEvaluator", "UpdateSchedule", "is_due", "Checkpointer", "CheckpointDataError", "ReplayBufferState", "progress_bar", "RunRecorder", "RunStart", "start_run", "SACAgent", "red_reward_from_config", "GAILDiscriminator", "density_from_config", "mi_critic_from_config", "ndi_reward_from_config", "LockstepSACAgent", "seed_generators", "LockstepRunStart", "seed_config", "register_lockstep_resolver", "start_lockstep_run", "FitResult", "fit_loss_module", "split_data", "EvaluationResult", "SACUpdater", "ValueDICEUpdater", "SaturationStopper", "evaluate_policy", "PolicyScore", "score_policies", "finish_run", "fit_bc", "DENSITY_MODELS", "fit_density", "make_density_loss", "make_collector", "make_lockstep_collector", "LockstepRecorder", "seed_evaluators", "resume_lockstep_frames", "make_run_logger", "resume_frames", "RunFolder", "RunFolderError", "RunConfigMismatch", "ConfigError", "check_config", "cut_csv_logs", "load_policy"]
+__all__ = ["BestPolicyEvaluator", "UpdateSchedule", "is_due", "Checkpointer", "CheckpointDataError", "ReplayBufferState", "progress_bar", "RunRecorder", "RunStart", "start_run", "SACAgent", "red_reward_from_config", "GAILDiscriminator", "density_from_config", "diagnose_ndi_reward", "mi_critic_from_config", "ndi_reward_from_config", "LockstepSACAgent", "seed_generators", "LockstepRunStart", "seed_config", "register_lockstep_resolver", "start_lockstep_run", "FitResult", "fit_loss_module", "split_data", "EvaluationResult", "SACUpdater", "ValueDICEUpdater", "SaturationStopper", "evaluate_policy", "PolicyScore", "score_policies", "finish_run", "fit_bc", "DENSITY_MODELS", "fit_density", "make_density_loss", "make_collector", "make_lockstep_collector", "LockstepRecorder", "seed_evaluators", "resume_lockstep_frames", "make_run_logger", "resume_frames", "RunFolder", "RunFolderError", "RunConfigMismatch", "ConfigError", "check_config", "cut_csv_logs", "load_policy"]

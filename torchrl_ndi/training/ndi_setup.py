@@ -8,14 +8,16 @@ from typing import Any
 
 import torch
 from tensordict import TensorDictBase
+from torchrl.envs import EnvBase
 from torchrl.envs.transforms import Compose
 
 from torchrl_ndi.density import DensityModel, load_density, save_density
+from torchrl_ndi.metrics.reward_diagnostic import RewardDiagnostic, diagnose_reward
 from torchrl_ndi.nn.critics import AdaptiveKernelCritic, GaussianKernelCritic, LearnedCritic, MICritic
 from torchrl_ndi.training.density_fitting import fit_density, make_density_loss
-from torchrl_ndi.transforms import DensityRewardShape, ndi_reward
+from torchrl_ndi.transforms import DensityReward, DensityRewardShape, MIReward, OccupancyEntropyReward, ndi_reward
 
-__all__ = ["density_from_config", "mi_critic_from_config", "ndi_reward_from_config"]
+__all__ = ["density_from_config", "diagnose_ndi_reward", "mi_critic_from_config", "ndi_reward_from_config"]
 
 
 def density_from_config(density: Mapping[str, Any], demonstrations: TensorDictBase, *, path: str | os.PathLike,
@@ -93,3 +95,25 @@ def ndi_reward_from_config(reward: Mapping[str, Any], density: DensityModel, cri
                            occupancy_entropy=reward.get("occupancy_entropy", 0.0),
                            expert_states=demonstrations["observation"])
     return transform, shape
+
+
+def diagnose_ndi_reward(reward: Mapping[str, Any], transform: Compose, shape: DensityRewardShape,
+                        demonstrations: TensorDictBase, env: EnvBase, *, random_transitions: TensorDictBase,
+                        seed: int) -> RewardDiagnostic:
+    """:func:`~torchrl_ndi.metrics.diagnose_reward` on every part of an NDI reward built by
+    :func:`ndi_reward_from_config`: the density reward's ranking with its floor and, when the ``reward``
+    block turns them on, a fall's absorbing reward, the MI term (``lambda_f > 0``) and the occupancy
+    entropy term (``occupancy_entropy > 0``), each measured on the expert's and the random policy's
+    transitions as their own marginals.
+    """
+    def part(kind):
+        return next((t for t in transform if isinstance(t, kind)), None)
+
+    density, mi, entropy = part(DensityReward), part(MIReward), part(OccupancyEntropyReward)
+    if density is None:
+        raise ValueError(f"diagnose_ndi_reward needs the DensityReward of an NDI reward; got {transform}.")
+    return diagnose_reward(
+        density.reward, demonstrations, env, floor=shape.floor,
+        absorbing=shape.absorbing if reward["absorbing_states"] else None, random_transitions=random_transitions,
+        seed=seed, mi_reward=mi.reward if mi is not None and reward["lambda_f"] > 0 else None,
+        entropy_reward=entropy.reward if entropy is not None and entropy.weight > 0 else None)
