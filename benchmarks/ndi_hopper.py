@@ -96,6 +96,12 @@ VARIANTS["fit-16k-updates+log-standardized+off-support-relative"] = [
 # above the floor the soft floor is the same reward, below it ROBUST's -log slope
 VARIANTS["fit-16k-updates+log-soft-floor+off-support-relative"] = [
     *VARIANTS["fit-16k-updates+off-support-relative"], "reward.shape=log_soft_floor"]
+# the soft floor capped at the expert's 99 % quantile (reward.ceiling_quantile=0.99): the soft-floor runs of seeds 1
+# and 2 fell after about 110 steps at every evaluation from 20k on, their last 20 steps before a fall at 8-45 spreads
+# above the expert's median where the expert's highest pair is 0.72 (the EBM's unnormalised log q off the support;
+# docs/source/results.rst); capped, such pairs earn what the expert's own high pairs do
+VARIANTS["fit-16k-updates+log-soft-floor+ceiling+off-support-relative"] = [
+    *VARIANTS["fit-16k-updates+log-soft-floor+off-support-relative"], "reward.ceiling_quantile=0.99"]
 # plain NDI with the state-occupancy entropy of NDI's objective measured by nearest neighbours
 # (reward.occupancy_entropy=1: the objective's weight, nats against log q's) beside the SAELBO: with it the
 # whole-policy ranking of MADE's 200-epoch fit, the deepest trap measured, puts four of the five noisy hoppers

@@ -283,6 +283,39 @@ def test_soft_floor_shape_is_the_standardized_log_above_its_knee_and_keeps_a_slo
         DensityRewardShape(std.kind, std.center, std.spread, std.floor, knee=-3.0)
 
 
+@pytest.mark.parametrize("kind", ["log", "log_standardized", "log_soft_floor"])
+def test_ceiling_caps_the_linear_shapes_at_an_expert_quantile_and_changes_nothing_below_it(kind):
+    # a density peak off the expert's support (an energy model's unnormalised log q far above every expert
+    # pair) must pay no more than the expert's own high pairs; below the cap the shape is unchanged
+    g = torch.Generator().manual_seed(0)
+    log_q = 3.0 * torch.randn(2000, generator=g, dtype=torch.float64)
+    free = DensityRewardShape.from_log_probs(log_q, kind=kind)
+    capped = DensityRewardShape.from_log_probs(log_q, kind=kind, ceiling_quantile=0.99)
+    assert free.ceiling is None and (capped.floor, capped.center, capped.spread) == (free.floor, free.center, free.spread)
+    q99 = float(log_q.quantile(0.99))
+    assert capped.ceiling == pytest.approx(float(free(torch.tensor([q99], dtype=torch.float64))), rel=1e-5)
+    below = torch.linspace(free.log_q_floor - 100.0, q99 - 1e-3, 1001, dtype=torch.float64)
+    torch.testing.assert_close(capped(below), free(below), rtol=0, atol=1e-6)
+    peaks = torch.tensor([q99 + 1.0, q99 + 50 * free.spread, 1e30], dtype=torch.float64)
+    assert bool((capped(peaks) == capped.ceiling).all()) and bool((free(peaks) > capped.ceiling).all())
+    r = capped(torch.linspace(-1e3, 1e3, 4001, dtype=torch.float64))
+    assert bool((r[1:] >= r[:-1]).all())  # still monotone in log q
+    assert capped.absorbing <= capped.ceiling
+    top = DensityRewardShape.from_log_probs(log_q, kind=kind, ceiling_quantile=1.0)  # the expert's highest pair
+    assert float(top(log_q).max()) == pytest.approx(top.ceiling, rel=1e-5)
+
+
+def test_ceiling_is_refused_where_it_has_no_meaning():
+    log_q = torch.linspace(-2.0, 2.0, 101)
+    with pytest.raises(ValueError, match="bounded above at 0 already"):
+        DensityRewardShape.from_log_probs(log_q, kind="robust", ceiling_quantile=0.99)
+    with pytest.raises(ValueError, match=r"ceiling_quantile must be in \[0.5, 1\]"):
+        DensityRewardShape.from_log_probs(log_q, kind="log_soft_floor", ceiling_quantile=0.2)
+    shape = DensityRewardShape.from_log_probs(log_q, kind="log_soft_floor")
+    with pytest.raises(ValueError, match="above the floor"):
+        DensityRewardShape(shape.kind, shape.center, shape.spread, shape.floor, knee=shape.knee, ceiling=shape.knee)
+
+
 def test_loaded_density_scores_repeatably(tmp_path):
     # spectral normalisation steps its power iteration on every training-mode forward, so a
     # density loaded in training mode scored the same pairs differently each time (0.65 nats on Hopper)

@@ -41,6 +41,9 @@ reward:
   scale: 1.0            # shape=robust: multiplies the reward; spread: the expert's log q spread (about nats near it)
   floor_quantile: 0.01  # shape=log|log_standardized|log_soft_floor: floor (soft floor: knee) = this quantile of the expert's log q - floor_margin
   floor_margin: 20.0    # shape=log|log_standardized|log_soft_floor: nats below that quantile
+  ceiling_quantile: null  # shape=log|log_standardized|log_soft_floor: the reward is capped at that of this quantile of
+                          # the expert's log q (e.g. 0.99), so density peaks off the expert's support (an energy
+                          # model's unnormalised log q) pay no more than the expert's own pairs; null: unbounded above
   occupancy_entropy: 0.0  # weight (nats against log q's) of the state-occupancy entropy measured by 5-nearest-
                           # neighbour distances among the policy's last 1000 states (0 at the expert's spread);
                           # 0: the paper's SAELBO alone; 1: NDI's objective E[log q] + H(rho) with H measured

@@ -96,6 +96,8 @@ CONFIG_RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
     (r"^lockstep\.seed_dir$", lambda v: isinstance(v, str) and "{seed}" in v and "/" not in v,
      "one folder name holding {seed}, e.g. seed{seed}"),
     (r"^reward\.scale$", _scale, "a number > 0 or 'spread'"),
+    (r"^reward\.ceiling_quantile$", lambda v: v is None or (_non_negative(v) and 0.5 <= v <= 1.0),
+     "null or a number in [0.5, 1]"),
     (r"^demonstrations\.source$", lambda v: v in DEMONSTRATION_SOURCES, f"one of {', '.join(DEMONSTRATION_SOURCES)}"),
     (r"^demonstrations\.reader$", lambda v: v in [r.value for r in MinariReader],
      f"one of {', '.join(r.value for r in MinariReader)}"),

@@ -83,6 +83,8 @@ def ndi_reward_from_config(reward: Mapping[str, Any], density: DensityModel, cri
     shape = DensityRewardShape.from_demonstrations(
         density, demonstrations, kind=reward["shape"], floor_quantile=reward["floor_quantile"],
         floor_margin=reward["floor_margin"], scale=reward["scale"], spread_noise=reward["spread_noise"],
+        # .get: the configs of runs started before the option existed lack it
+        ceiling_quantile=reward.get("ceiling_quantile"),
         absorbing=reward["absorbing_reward"], absorbing_quantile=reward["absorbing_quantile"],
         random_transitions=random_transitions, seed=seed)
     transform = ndi_reward(density, critic, lambda_f=reward["lambda_f"], gamma=gamma, reward_shape=shape,

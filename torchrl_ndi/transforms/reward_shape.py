@@ -60,6 +60,14 @@ class RewardShape(str, Enum):
       bounded at ``z = f - 1e6``. Above ``f`` it ranks pairs and policies as ``LOG`` does; below
       it, where a learner's first states often sit, it keeps ``ROBUST``'s ``-log`` slope toward
       the expert's support, so those states are not all worth the same.
+
+    The three linear kinds take an optional ceiling (``ceiling_quantile`` of
+    :meth:`DensityRewardShape.from_log_probs`): the reward of the expert's ``log q`` at that quantile,
+    above which every pair earns the same. ``log q`` is linear in the reward there and has no upper
+    bound; an energy model's unnormalised ``log q`` in particular can rise far above any expert pair's
+    at states off the expert's support (Hopper-v5, one demonstration: pairs 30-50 spreads above the
+    expert's highest, just before a fall; ``docs/source/design.rst``), and a learner then collects
+    that excess instead of imitating. ``ROBUST`` is bounded above at ``0`` already.
     """
 
     ROBUST = "robust"
@@ -138,6 +146,8 @@ class DensityRewardShape:
             :meth:`from_demonstrations`'s ``absorbing`` (:data:`ABSORBING_MODES`).
         knee: ``LOG_SOFT_FLOOR`` only: the reward (in spreads from ``center``) below which the
             shape turns from linear to logarithmic, ``LOG_STANDARDIZED``'s floor.
+        ceiling: the highest reward (linear kinds only; ``None``: unbounded above), in the
+            reward's units: ``log q`` for ``LOG``, spreads from ``center`` for the other two.
 
     Examples:
         >>> import torch
@@ -155,11 +165,18 @@ class DensityRewardShape:
     absorbing: float | None = None
     scale: float = 1.0
     knee: float | None = None
+    ceiling: float | None = None
 
     def __post_init__(self) -> None:
         if (self.knee is None) != (self.kind is not RewardShape.LOG_SOFT_FLOOR):
             raise ValueError(f"knee is set for kind {RewardShape.LOG_SOFT_FLOOR.value!r} and only for it "
                              f"(kind {self.kind.value!r}, knee {self.knee}).")
+        if self.ceiling is not None:
+            if self.kind is RewardShape.ROBUST:
+                raise ValueError("The robust shape is bounded above at 0 already: it takes no ceiling.")
+            if not self.ceiling > max(self.floor, self.knee if self.knee is not None else self.floor):
+                raise ValueError(f"The ceiling ({self.ceiling}) must be above the floor ({self.floor})"
+                                 + ("" if self.knee is None else f" and the knee ({self.knee})") + ".")
         if self.absorbing is None:
             object.__setattr__(self, "absorbing", self.floor)
         if self.absorbing < self.floor:
@@ -206,6 +223,7 @@ class DensityRewardShape:
         floor_margin: float = 20.0,
         scale: float | str = 1.0,
         perturbed_log_q: torch.Tensor | None = None,
+        ceiling_quantile: float | None = None,
     ) -> DensityRewardShape:
         """The shape for the given expert ``log q`` values.
 
@@ -221,6 +239,10 @@ class DensityRewardShape:
                 given, the spread is at least the drop of the median from ``expert_log_q`` to
                 these: the unit of ``z`` is then never smaller than what a small step off the
                 expert costs, however little the expert's own ``log q`` varies.
+            ceiling_quantile: ``LOG``, ``LOG_STANDARDIZED`` and ``LOG_SOFT_FLOOR``: the quantile of
+                the expert's ``log q`` whose reward is the highest (:attr:`ceiling`), in ``[0.5, 1]``
+                (``1``: the expert's highest pair); ``None`` (default): unbounded above, the
+                paper's ``log q``.
         """
         kind = _as_kind(kind)
         if not 0.0 <= floor_quantile <= 0.5:
@@ -232,14 +254,23 @@ class DensityRewardShape:
         spread = max((q75 - q25) / 1.349, 1e-3)
         if perturbed_log_q is not None:
             spread = max(spread, center - float(_finite_1d(perturbed_log_q, "perturbed_log_q").median()))
+        if ceiling_quantile is not None and not 0.5 <= ceiling_quantile <= 1.0:
+            raise ValueError(f"ceiling_quantile must be in [0.5, 1] or None, got {ceiling_quantile}.")
         if kind is not RewardShape.ROBUST:
             log_floor = float(torch.quantile(log_q, floor_quantile)) - float(floor_margin)
+            log_ceiling = None if ceiling_quantile is None else float(torch.quantile(log_q, ceiling_quantile))
             if kind is RewardShape.LOG:
-                return cls(kind, center, spread, _f32(log_floor))
+                return cls(kind, center, spread, _f32(log_floor), ceiling=None if log_ceiling is None
+                           else _f32(max(log_ceiling, log_floor + 1e-3)))
             knee = _f32((log_floor - center) / spread)
+            ceiling = None if log_ceiling is None else _f32(max((log_ceiling - center) / spread, knee + 1e-3))
             if kind is RewardShape.LOG_STANDARDIZED:
-                return cls(kind, center, spread, knee)
-            return cls(kind, center, spread, _f32(knee - math.log1p(ROBUST_FLOOR_SPREADS)), knee=knee)
+                return cls(kind, center, spread, knee, ceiling=ceiling)
+            return cls(kind, center, spread, _f32(knee - math.log1p(ROBUST_FLOOR_SPREADS)), knee=knee,
+                       ceiling=ceiling)
+        if ceiling_quantile is not None:
+            raise ValueError("ceiling_quantile is for the linear shapes (log, log_standardized, log_soft_floor); "
+                             "the robust shape is bounded above at 0 already.")
         factor = spread if scale == "spread" else scale
         if isinstance(factor, str) or not (factor > 0 and math.isfinite(factor)):
             raise ValueError(f"scale must be a positive number or 'spread', got {scale!r}.")
@@ -257,6 +288,7 @@ class DensityRewardShape:
         floor_margin: float = 20.0,
         scale: float | str = 1.0,
         spread_noise: float | None = 0.1,
+        ceiling_quantile: float | None = None,
         absorbing: str = "off_support",
         absorbing_noise: float = 1.0,
         absorbing_quantile: float = 0.05,
@@ -272,6 +304,7 @@ class DensityRewardShape:
                 dimension, whose ``log q`` bounds the spread from below (``perturbed_log_q`` of
                 :meth:`from_log_probs`); ``None``: the interquartile spread alone. Default ``0.1``,
                 the diagnostic's "near the expert" group.
+            ceiling_quantile: the linear kinds' ceiling (:meth:`from_log_probs`). Default ``None``.
             absorbing: one of :data:`ABSORBING_MODES`. Default ``"off_support"``: a fall is worth
                 the lower of the perturbed expert's median reward and the random policy's
                 ``absorbing_quantile`` reward, so it is never worth more than staying off the
@@ -313,7 +346,7 @@ class DensityRewardShape:
         in_spreads = _as_kind(kind) is not RewardShape.LOG
         near = perturbed_log_q(spread_noise) if in_spreads and spread_noise is not None else None
         shape = cls.from_log_probs(log_q, kind=kind, floor_quantile=floor_quantile, floor_margin=floor_margin,
-                                   scale=scale, perturbed_log_q=near)
+                                   scale=scale, perturbed_log_q=near, ceiling_quantile=ceiling_quantile)
         if absorbing == "floor":
             return shape
         candidates = []
@@ -329,11 +362,11 @@ class DensityRewardShape:
     def __call__(self, log_q: torch.Tensor) -> torch.Tensor:
         """The reward of each ``log q`` (same shape)."""
         if self.kind is RewardShape.LOG:
-            return log_q.clamp_min(self.log_q_floor)
+            return log_q.clamp(self.log_q_floor, self.ceiling)
         z = (log_q - self.center) / self.spread
         if self.kind is RewardShape.LOG_STANDARDIZED:
-            return z.clamp_min(self.floor)
+            return z.clamp(self.floor, self.ceiling)
         if self.kind is RewardShape.LOG_SOFT_FLOOR:
             soft = self.knee - torch.log1p((self.knee - z).clamp_min(0.0))
-            return torch.where(z >= self.knee, z, soft).clamp_min(self.floor)
+            return torch.where(z >= self.knee, z, soft).clamp(self.floor, self.ceiling)
         return (-self.scale * torch.log1p(torch.nn.functional.softplus(-z))).clamp_min(self.floor)
