@@ -6,7 +6,11 @@ demonstration: the run's density reward per step (rebuilt from the run's own con
 policy's late state (mean of the last ``--tail`` steps) in expert standard deviations per
 coordinate, with its spread there and the nearest expert state. A policy frozen in one pose
 (Hopper's standing still, issue 15) shows as a late spread of 0 and tells which coordinates
-the density lets it get away with.
+the density lets it get away with. The policy's ``log q`` is also placed in the expert's robust
+spreads from its median (the linear shapes' ``z``) against the expert's own high pairs, the steps
+before the episode's end included: an unnormalised density (the EBM) can rise far above every
+expert pair off the expert's support, which a reward unbounded above pays for
+(``reward.ceiling_quantile``, docs/source/design.rst).
 
 Usage::
 
@@ -80,6 +84,7 @@ def main(argv=None) -> None:
     with torch.no_grad():
         log_q = density.log_prob(states, actions).reshape(-1)
         log_q_expert = density.log_prob(demos["observation"], demos["action"]).reshape(-1)
+    z_policy, z_expert = ((lq - shape.center) / shape.spread for lq in (log_q, log_q_expert))
     expert_obs = demos["observation"]
     mu, sd = expert_obs.mean(0), expert_obs.std(0).clamp_min(1e-8)
     late = states[-args.tail:]
@@ -97,6 +102,17 @@ def main(argv=None) -> None:
         *(f"| {name} | {float(shape(lq).median()):.3f} | {float(shape(lq).mean()):.3f} | {float(shape(lq).sum()):.0f} "
           f"| {float(lq.median()):.2f} |" for name, lq in (("the policy's", log_q),
                                                            ("the expert's demonstration", log_q_expert))),
+        "",
+        "log q in the expert's robust spreads from its median, z = (log q - median) / spread "
+        f"(median {shape.center:.2f}, spread {shape.spread:.3f} nats):",
+        "",
+        "| pairs | median z | 99 % | highest | share above the expert's 99 % | share above the expert's highest "
+        "| mean z, last 20 steps | mean z, last 40 steps |",
+        "|---|---|---|---|---|---|---|---|",
+        *(f"| {name} | {float(zz.median()):.2f} | {float(zz.quantile(0.99)):.2f} | {float(zz.max()):.2f} "
+          f"| {float((zz > z_expert.quantile(0.99)).float().mean()):.3f} | {float((zz > z_expert.max()).float().mean()):.3f} "
+          f"| {float(zz[-20:].mean()):.2f} | {float(zz[-40:].mean()):.2f} |"
+          for name, zz in (("the policy's", z_policy), ("the expert's demonstration", z_expert))),
         "",
         f"Observation coordinates in expert standard deviations from the expert's mean (last {args.tail} steps):",
         "",
