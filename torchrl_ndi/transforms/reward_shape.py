@@ -63,11 +63,11 @@ class RewardShape(str, Enum):
 
     The three linear kinds take an optional ceiling (``ceiling_quantile`` of
     :meth:`DensityRewardShape.from_log_probs`): the reward of the expert's ``log q`` at that quantile,
-    above which every pair earns the same. ``log q`` is linear in the reward there and has no upper
-    bound; an energy model's unnormalised ``log q`` in particular can rise far above any expert pair's
-    at states off the expert's support (Hopper-v5, one demonstration: pairs 30-50 spreads above the
-    expert's highest, just before a fall; ``docs/source/design.rst``), and a learner then collects
-    that excess instead of imitating. ``ROBUST`` is bounded above at ``0`` already.
+    above which every pair earns the same. Without it these rewards are linear in ``log q`` and have
+    no upper bound, and an energy model's unnormalised ``log q`` can rise far above any expert pair's
+    at states off the expert's support (Hopper-v5, one demonstration: the last 20 steps before a fall
+    18-20 spreads above the expert's median, whose highest pair is at 0.7; ``docs/source/design.rst``);
+    a learner then collects that excess instead of imitating. ``ROBUST`` is bounded above at ``0`` already.
     """
 
     ROBUST = "robust"
