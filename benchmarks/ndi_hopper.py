@@ -126,7 +126,7 @@ PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.int
 #: level with 25 demonstrations; the rows are NDI+MADE then NDI+EBM).
 PAPER_TABLE9 = {"made": "0.8M +- 0.2M", "ebm": "0.5M +- 0.1M"}
 PAPER_TABLE9_NOTE = "env steps to expert level with 25 demonstrations (appendix, Table 9)"
-CURVES = ("eval/return.csv", "eval/imitation_return.csv", "train/loss_actor.csv", "train/alpha.csv", "train/fps.csv",
+CURVES = ("eval/return.csv", "eval/imitation_return.csv", "eval/episode_length.csv", "train/loss_actor.csv", "train/alpha.csv", "train/fps.csv",
           "train/mi_estimate.csv")
 
 
