@@ -72,15 +72,14 @@ class RewardDiagnostic:
         lines.append("")
         lines += [f"- P(reward[{a}] > reward[{b}]) = {v:.3f}" for (a, b), v in self.auc.items()]
         lines += [""] + [f"- [{'x' if ok else ' '}] {name}" for name, ok in self.checks.items()]
-        if self.mi_groups:
-            lines += ["", "MI term (lambda_f * r_f; each group's transitions are their own marginals):", "",
-                      "| transitions | n | median | 5 % | 95 % |", "|---|---|---|---|---|"]
-            lines += [f"| {g.name} | {g.count} | {g.median:.4g} | {g.q05:.4g} | {g.q95:.4g} |" for g in self.mi_groups]
-        if self.entropy_groups:
-            lines += ["", "Occupancy entropy term (in the reward's units; each group's states are their own occupancy):",
-                      "", "| next states | n | median | 5 % | 95 % |", "|---|---|---|---|---|"]
-            lines += [f"| {g.name} | {g.count} | {g.median:.4g} | {g.q05:.4g} | {g.q95:.4g} |"
-                      for g in self.entropy_groups]
+        for title, column, groups in (
+                ("MI term (lambda_f * r_f; each group's transitions are their own marginals):", "transitions",
+                 self.mi_groups),
+                ("Occupancy entropy term (in the reward's units; each group's states are their own occupancy):",
+                 "next states", self.entropy_groups)):
+            if groups:
+                lines += ["", title, "", f"| {column} | n | median | 5 % | 95 % |", "|---|---|---|---|---|"]
+                lines += [f"| {g.name} | {g.count} | {g.median:.4g} | {g.q05:.4g} | {g.q95:.4g} |" for g in groups]
         return "\n".join(lines) + "\n"
 
     def write(self, path: str | os.PathLike) -> Path:
@@ -203,33 +202,32 @@ def diagnose_reward(
     above = None if absorbing is None else (groups["random policy"] > absorbing).float().mean().item()
     if above is not None:
         checks[f"a fall is worth less than 90 % of the random policy's steps ({100 * above:.0f} %)"] = above >= 0.9
+    next_observation_key = next_key(observation_key)
+    groups_of_transitions = (("expert", demonstrations), ("random policy", rand))
+
+    def term_statistics(term_fn, keys, what: str, hint: str) -> list[RewardGroupStatistics]:
+        """``term_fn`` on each group's ``keys`` (the group its own marginals), as statistics."""
+        out = []
+        for name, td in groups_of_transitions:
+            inputs = [td.get(key, None) for key in keys]
+            if any(x is None for x in inputs):
+                raise KeyError(f"{what} needs {' and '.join(map(repr, keys))} in the {name}'s transitions.")
+            term = torch.as_tensor(term_fn(*(x.to(obs.device) for x in inputs))).reshape(-1)
+            if not bool(torch.isfinite(term).all()):
+                raise ValueError(f"The {what} is not finite on some transitions; {hint}.")
+            out.append(_statistics(name, term.float().cpu(), None))
+        return out
+
     mi_stats = []
     if mi_reward is not None:
-        next_observation_key = next_key(observation_key)
-        for name, td in (("expert", demonstrations), ("random policy", rand)):
-            states, next_states = td.get(observation_key, None), td.get(next_observation_key, None)
-            if states is None or next_states is None:
-                raise KeyError(f"mi_reward needs {observation_key!r} and {next_observation_key!r} in the {name}'s "
-                               "transitions.")
-            term = torch.as_tensor(mi_reward(states.to(obs.device), next_states.to(obs.device))).reshape(-1)
-            if not bool(torch.isfinite(term).all()):
-                raise ValueError("The MI term is not finite on some transitions; check the critic.")
-            mi_stats.append(_statistics(name, term.float().cpu(), None))
+        mi_stats = term_statistics(mi_reward, (observation_key, next_observation_key), "mi_reward", "check the critic")
         gap = stats[0].median - stats[-1].median
         width = max(g.q95 - g.q05 for g in mi_stats)
         checks[f"the MI term varies less than the expert-to-random reward gap ({width:.3g} against {gap:.3g})"] = (
             width < gap)
     entropy_stats = []
     if entropy_reward is not None:
-        next_observation_key = next_key(observation_key)
-        for name, td in (("expert", demonstrations), ("random policy", rand)):
-            next_states = td.get(next_observation_key, None)
-            if next_states is None:
-                raise KeyError(f"entropy_reward needs {next_observation_key!r} in the {name}'s transitions.")
-            term = torch.as_tensor(entropy_reward(next_states.to(obs.device))).reshape(-1)
-            if not bool(torch.isfinite(term).all()):
-                raise ValueError("The occupancy entropy term is not finite on some states; check its expert fit.")
-            entropy_stats.append(_statistics(name, term.float().cpu(), None))
+        entropy_stats = term_statistics(entropy_reward, (next_observation_key,), "entropy_reward", "check its expert fit")
         expert_total = stats[0].median + entropy_stats[0].median
         random_total = stats[-1].median + entropy_stats[-1].median
         checks[f"with the entropy term the expert still ranks above the random policy (medians {expert_total:.3g} "
