@@ -25,6 +25,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl_ndi.data import ExpertReplayMix, random_policy_transitions
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.envs import make_env
+from torchrl_ndi.metrics import DensitySupportMetrics
 from torchrl_ndi.objectives import NWJCriticLoss
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
@@ -105,9 +106,11 @@ def main(cfg: DictConfig) -> float:
     sampler = ExpertReplayMix(replay_buffer, demos, fraction=cfg.expert_replay.fraction)
 
     # ---- Evaluation with the paper's model selection, and resuming ---------------------------
+    # every evaluation also logs where the policy sits under the density (density peaks off the support)
+    support = DensitySupportMetrics.from_demonstrations(density, demos, shape=reward_shape)
     evaluator = BestPolicyEvaluator(eval_env, actor, episodes=cfg.eval.episodes, max_steps=max_steps,
                                     path=run_dir / "best_policy.pt", select_by="imitation",
-                                    imitation_reward=reward_transform)
+                                    imitation_reward=reward_transform, extra_metrics=support)
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
     stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer, directory=run_dir / "replay_buffer"), "critic": critic,
                 "evaluator": evaluator, **optimizers}

@@ -30,6 +30,7 @@ from torchrl_ndi.data import (
 )
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
+from torchrl_ndi.metrics import DensitySupportMetrics
 from torchrl_ndi.training import (
     Checkpointer,
     density_from_config,
@@ -62,7 +63,7 @@ def main(cfg: DictConfig) -> list[float]:
         raise SystemExit("error: reward.critic=learned is not supported in lock-step yet; run its seeds with ndi_sac.py.")
 
     # ---- Per seed: demonstrations, phase 1 (the density, kept in the seed's folder) and its reward --
-    demos, critics, rewards = [], [], []
+    demos, critics, rewards, supports = [], [], [], []
     for seed, folder in zip(seeds, run.seed_dirs):
         torch.manual_seed(seed)  # as a single run seeds torch first
         seed_demos = expert_demonstrations(cfg.env.name, seed=seed, **cfg.demonstrations).to(device)
@@ -82,6 +83,7 @@ def main(cfg: DictConfig) -> list[float]:
         demos.append(seed_demos)
         critics.append(critic)
         rewards.append(reward)
+        supports.append(DensitySupportMetrics.from_demonstrations(density, seed_demos, shape=shape))  # as ndi_sac.py
 
     # ---- K stacked SAC agents, optionally BC-pretrained seed by seed (Table 8) --------------------
     agent = LockstepSACAgent.from_config(make_env(cfg.env.name, device=device), cfg.sac, seeds=seeds, device=device)
@@ -99,7 +101,7 @@ def main(cfg: DictConfig) -> list[float]:
 
     # ---- Per seed: evaluation with the paper's model selection; one checkpoint for the group ------
     evaluators = seed_evaluators(cfg.env.name, agent, run, episodes=cfg.eval.episodes, select_by="imitation",
-                                 imitation_rewards=rewards, device=device)
+                                 imitation_rewards=rewards, extra_metrics=supports, device=device)
     stateful = {**agent.checkpoint_objects(replay_buffer, run.dir / "replay_buffer"),
                 **{f"critic_seed{seed}": critic for seed, critic in zip(seeds, critics)},
                 **{f"evaluator_seed{seed}": evaluator for seed, evaluator in zip(seeds, evaluators)}}

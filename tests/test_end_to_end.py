@@ -62,6 +62,10 @@ def test_example_checkpoints_and_resumes(tmp_path):
     # the CSV log spans both runs: evaluations at 300, 600 and, after the resume, 900 frames
     rows = log_file.read_text().split()
     assert [int(r.split(",")[0]) for r in rows] == [300, 600, 900]
+    # every evaluation also logs where the policy sits under the density, a share in [0, 1]
+    shares = (run_dir / "logs" / "scalars" / "eval" / "share_above_expert_max.csv").read_text().split()
+    assert [int(r.split(",")[0]) for r in shares] == [300, 600, 900]
+    assert all(0.0 <= float(r.split(",")[1]) <= 1.0 for r in shares)
 
 
 @pytest.mark.parametrize("script,extra", [

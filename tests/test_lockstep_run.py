@@ -101,8 +101,9 @@ def test_ndi_lockstep_seeds_have_their_own_density_reward_and_folder(tmp_path):
         folder = task / f"made_seed{seed}"
         for name in ("density.pt", "reward_diagnostic.md", "best_policy.pt", "final_policy.pt"):
             assert (folder / name).exists(), (folder, name)
-        rows = (folder / "logs" / "scalars" / "eval" / "imitation_return.csv").read_text().split()
-        assert [int(r.split(",")[0]) for r in rows] == [300, 600]
+        for metric in ("imitation_return", "log_q_z_tail"):  # the seed's own density monitor, as a single run's
+            rows = (folder / "logs" / "scalars" / "eval" / f"{metric}.csv").read_text().split()
+            assert [int(r.split(",")[0]) for r in rows] == [300, 600]
         densities.append(torch.load(folder / "density.pt", weights_only=False))
     # two seeds, two demonstrations subsets and fits: the density models differ
     first, second = (d["state_dict"] for d in densities)

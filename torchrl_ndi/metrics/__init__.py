@@ -1,5 +1,6 @@
-"""The paper's metrics: normalised score, imitation KL, sample complexity, IQM aggregates."""
+"""The paper's metrics (normalised score, imitation KL, sample complexity, IQM aggregates) and reward monitors."""
 from torchrl_ndi.metrics.aggregates import AggregateEstimate, interquartile_mean, iqm_with_ci
+from torchrl_ndi.metrics.density_support import DensitySupportMetrics
 from torchrl_ndi.metrics.imitation_kl import expected_policy_kl, gaussian_kl, policy_kl
 from torchrl_ndi.metrics.random_policy import StandardNormalPolicy
 from torchrl_ndi.metrics.reward_diagnostic import RewardDiagnostic, RewardGroupStatistics, diagnose_reward
@@ -8,6 +9,7 @@ from torchrl_ndi.metrics.scores import normalized_score
 
 __all__ = [
     "AggregateEstimate",
+    "DensitySupportMetrics",
     "RewardDiagnostic",
     "RewardGroupStatistics",
     "diagnose_reward",

@@ -20,20 +20,28 @@ __all__ = ["LockstepRecorder", "seed_evaluators"]
 
 def seed_evaluators(env_id: str, agent: LockstepSACAgent, run: LockstepRunStart, *, episodes: int, select_by: str,
                     imitation_rewards: Sequence | None = None, keep_policies: bool = False,
+                    extra_metrics: Sequence | None = None,
                     device: torch.device | str = "cpu") -> list[BestPolicyEvaluator]:
     """One :class:`~torchrl_ndi.training.BestPolicyEvaluator` per seed, as that seed's single run builds it.
 
     Seed ``s`` is evaluated on its own env seeded ``s + 10000`` with its own agent's actor, and its
     best policy goes to its folder's ``best_policy.pt`` (every evaluated one to ``policies/``
     with ``keep_policies``). ``select_by="imitation"`` needs ``imitation_rewards``, one reward
-    transform per seed (the paper's model selection by each seed's own reward).
+    transform per seed (the paper's model selection by each seed's own reward). ``extra_metrics``:
+    one callable per seed (``BestPolicyEvaluator``'s, e.g. that seed's
+    :class:`~torchrl_ndi.metrics.DensitySupportMetrics`), or ``None``.
     """
     rewards = list(imitation_rewards) if imitation_rewards is not None else [None] * agent.num_seeds
+    extras = list(extra_metrics) if extra_metrics is not None else [None] * agent.num_seeds
+    for name, per_seed in (("imitation_rewards", rewards), ("extra_metrics", extras)):
+        if len(per_seed) != agent.num_seeds:
+            raise ValueError(f"{name} has {len(per_seed)} entries for {agent.num_seeds} seeds: give one per seed.")
     return [BestPolicyEvaluator(make_env(env_id, device=device, seed=seed + 10_000), seed_agent.actor,
                                 episodes=episodes, max_steps=run.max_steps, path=folder / "best_policy.pt",
                                 select_by=select_by, imitation_reward=reward,
-                                keep_dir=folder / "policies" if keep_policies else None)
-            for seed, seed_agent, folder, reward in zip(agent.seeds, agent.seed_agents, run.seed_dirs, rewards)]
+                                keep_dir=folder / "policies" if keep_policies else None, extra_metrics=extra)
+            for seed, seed_agent, folder, reward, extra in zip(agent.seeds, agent.seed_agents, run.seed_dirs, rewards,
+                                                               extras)]
 
 
 class LockstepRecorder:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
+from typing import Callable
 
 import torch
 from torchrl.envs import EnvBase
@@ -74,6 +75,10 @@ class BestPolicyEvaluator:
             can be re-scored later on held-out episodes (:func:`~torchrl_ndi.training.score_policies`),
             which is fairer than the best-so-far pick: a noisy evaluation that happens to run
             high wins that pick by chance.
+        extra_metrics: optional callable of the :class:`~torchrl_ndi.training.EvaluationResult`
+            returning more metrics to log with the evaluation's (e.g.
+            :class:`~torchrl_ndi.metrics.DensitySupportMetrics`: where the policy sits under the
+            density). It may not replace the evaluation's own metrics.
     """
 
     def __init__(
@@ -87,6 +92,7 @@ class BestPolicyEvaluator:
         select_by: str = "return",
         imitation_reward=None,
         keep_dir: str | os.PathLike | None = None,
+        extra_metrics: Callable[[EvaluationResult], dict[str, float]] | None = None,
     ) -> None:
         if select_by not in ("imitation", "return"):
             raise ValueError(f"select_by must be 'imitation' or 'return', got {select_by!r}.")
@@ -98,6 +104,9 @@ class BestPolicyEvaluator:
         self.select_by = select_by
         self.imitation_reward = imitation_reward
         self.keep_dir = None if keep_dir is None else Path(keep_dir)
+        if extra_metrics is not None and not callable(extra_metrics):
+            raise TypeError(f"extra_metrics must be callable (EvaluationResult -> dict), got {type(extra_metrics).__name__}.")
+        self.extra_metrics = extra_metrics
         self.best = -float("inf")
 
     def evaluate(self, frames: int) -> tuple[EvaluationResult, dict[str, float]]:
@@ -108,6 +117,12 @@ class BestPolicyEvaluator:
                    "eval/episode_length": result.lengths.float().mean().item()}
         if result.imitation_returns is not None:
             metrics["eval/imitation_return"] = result.imitation_returns.mean().item()
+        if self.extra_metrics is not None:
+            extra = dict(self.extra_metrics(result))
+            clash = sorted(set(extra) & set(metrics))
+            if clash:
+                raise ValueError(f"extra_metrics returned {clash}, which the evaluation writes itself: rename them.")
+            metrics.update(extra)
         score = metrics["eval/imitation_return"] if self.select_by == "imitation" else result.mean_return
         record = {"actor": self.actor.state_dict(), "frames": frames, "eval_return": result.mean_return,
                   "score": score, "select_by": self.select_by}
