@@ -99,7 +99,7 @@ def run_sb3(args: argparse.Namespace, folder: Path) -> None:
                     device="cpu")
         eval_env.reset(seed=args.seed + 10_000)
         atomic_write_text("", curve)
-    start = time.perf_counter()
+    start, start_frames = time.perf_counter(), state["frames"]  # a resumed run's rate counts its own frames
     while state["frames"] < args.frames:
         chunk = min(EVAL_INTERVAL, args.frames - state["frames"])
         model.learn(total_timesteps=chunk, reset_num_timesteps=False)
@@ -108,7 +108,7 @@ def run_sb3(args: argparse.Namespace, folder: Path) -> None:
         with curve.open("a") as f:
             f.write(f"{state['frames']},{value}\n")
         print(f"frames {state['frames']}: eval return {value:.1f}, "
-              f"{state['frames'] / (time.perf_counter() - start):.1f} fps", flush=True)
+              f"{(state['frames'] - start_frames) / (time.perf_counter() - start):.1f} fps", flush=True)
         # at the first evaluation past each multiple of the interval (the chunks are evaluation-sized:
         # a test for exact multiples checkpointed only every 50k)
         crossed = state["frames"] // CHECKPOINT_INTERVAL > (state["frames"] - chunk) // CHECKPOINT_INTERVAL

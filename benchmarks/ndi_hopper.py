@@ -102,6 +102,12 @@ VARIANTS["fit-16k-updates+log-soft-floor+off-support-relative"] = [
 # docs/source/results.rst); capped, such pairs earn what the expert's own high pairs do
 VARIANTS["fit-16k-updates+log-soft-floor+ceiling+off-support-relative"] = [
     *VARIANTS["fit-16k-updates+log-soft-floor+off-support-relative"], "reward.ceiling_quantile=0.99"]
+# that row with the energy model fitted by denoising score matching at 0.3 expert stds instead of sliced score
+# matching: capped, seeds 1 and 2 still lived 130-270 steps at -6 to -2 spreads a step and never hopped to 300k; gradient
+# ascent on the sliced fit's log q found peaks far above the expert's highest pair within 1 expert std of its pairs, the
+# denoising fit's stayed near it (benchmarks/results/ebm_peaks.md)
+VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative"] = [
+    *VARIANTS["fit-16k-updates+log-soft-floor+ceiling+off-support-relative"], "density.dsm_noise=0.3"]
 # plain NDI with the state-occupancy entropy of NDI's objective measured by nearest neighbours
 # (reward.occupancy_entropy=1: the objective's weight, nats against log q's) beside the SAELBO: with it the
 # whole-policy ranking of MADE's 200-epoch fit, the deepest trap measured, puts four of the five noisy hoppers

@@ -92,6 +92,7 @@ def test_overrides_beat_presets_and_shared_blocks():
     ({"reward": {"lambda_f": "abc"}}, "reward.lambda_f='abc': must be a number >= 0 (got a str)"),
     ({"reward": {"occupancy_entropy": -1.0}}, "reward.occupancy_entropy=-1.0: must be a number >= 0"),
     ({"reward": {"ceiling_quantile": 0.2}}, "reward.ceiling_quantile=0.2: must be null or a number in [0.5, 1]"),
+    ({"density": {"dsm_noise": 0.0}}, "density.dsm_noise=0.0: must be a number > 0"),
     ({"eval": {"interval": 0}}, "eval.interval=0"),
     ({"checkpoint": {"interval": 0}}, "checkpoint.interval=0"),
     ({"sac": {"frames_per_batch": 0}}, "sac.frames_per_batch=0"),

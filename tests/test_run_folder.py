@@ -36,6 +36,16 @@ def test_another_config_is_refused_naming_every_differing_key(tmp_path):
     RunFolder.claim(tmp_path, CONFIG).release()
 
 
+def test_an_option_added_later_at_null_is_the_same_run(tmp_path):
+    # a run begun before reward.ceiling_quantile / density.dsm_noise existed resumes under code that has them, unset;
+    # set to a value they are a change
+    RunFolder.claim(tmp_path, CONFIG).release()
+    newer = {**CONFIG, "reward": {**CONFIG["reward"], "ceiling_quantile": None}, "density": {**CONFIG["density"], "dsm_noise": None}}
+    RunFolder.claim(tmp_path, newer).release()
+    with pytest.raises(RunConfigMismatch, match="density.dsm_noise: '<unset>' in the folder, now 0.3"):
+        RunFolder.claim(tmp_path, {**newer, "density": {**CONFIG["density"], "dsm_noise": 0.3}})
+
+
 def test_allowed_change_is_recorded(tmp_path):
     RunFolder.claim(tmp_path, CONFIG).release()
     other = {**CONFIG, "reward": {"lambda_f": 0.5}}

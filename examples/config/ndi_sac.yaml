@@ -24,6 +24,9 @@ density:
   lr: 1.0e-4
   validation_fraction: 0.1
   ssm_variant: ssm_vr   # EBM: ssm | ssm_vr
+  dsm_noise: null       # EBM: null = the paper's sliced score matching; a number (e.g. 0.3) = denoising score matching
+                        # at that noise in expert stds, whose energy is fitted around the expert's pairs too, where
+                        # sliced score matching left density peaks off the support (docs: design, "Density peaks")
 
 reward:
   lambda_f: 0.005       # MI reward weight (paper, MuJoCo)

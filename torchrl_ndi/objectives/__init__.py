@@ -1,5 +1,6 @@
 """Loss modules: density fitting (phase 1), the learned MI critic, and the baselines' losses."""
 from torchrl_ndi.objectives.density_nll import DensityNLLLoss
+from torchrl_ndi.objectives.denoising_score_matching import DenoisingScoreMatchingLoss
 from torchrl_ndi.nn.matmul_dtype import default_matmul_dtype
 from torchrl_ndi.objectives.fused_sac import FusedSACLoss
 from torchrl_ndi.objectives.lockstep_sac import LockstepSACLoss, LockstepSoftUpdate
@@ -14,5 +15,5 @@ from torchrl_ndi.objectives.score_matching import (
     SlicedScoreMatchingLoss,
 )
 
-__all__ = ["FusedSACLoss", "LockstepSACLoss", "LockstepSoftUpdate", "default_matmul_dtype", "DensityNLLLoss", "GAILDiscriminatorLoss", "REDPredictorLoss", "NWJCriticLoss", "SlicedScoreMatchingLoss", "ScoreMatchingVariant", "ProjectionDistribution",
+__all__ = ["FusedSACLoss", "LockstepSACLoss", "LockstepSoftUpdate", "default_matmul_dtype", "DensityNLLLoss", "GAILDiscriminatorLoss", "REDPredictorLoss", "NWJCriticLoss", "SlicedScoreMatchingLoss", "DenoisingScoreMatchingLoss", "ScoreMatchingVariant", "ProjectionDistribution",
            "ValueDICELoss", "orthogonal_regularization", "interpolated_gradient_penalty"]

@@ -82,7 +82,7 @@ CONFIG_RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
     (r"(^|\.)(init_random_frames|start_updates_frames|min_frames|[a-z_]*seed|threads|finalists"
      r"|[a-z_]+_absorbing_transitions|min_updates)$", _non_negative_int, "an integer >= 0"),
     (r"(^|\.)(lr|[a-z_]+_lr)$", _positive, "a number > 0"),
-    (r"(^|\.)(utd_ratio|bandwidth|sigma|fixed_alpha|spread_noise)$", _positive, "a number > 0"),
+    (r"(^|\.)(utd_ratio|bandwidth|sigma|fixed_alpha|spread_noise|dsm_noise)$", _positive, "a number > 0"),
     (r"(^|\.)(lambda_f|occupancy_entropy|floor_margin|gradient_penalty|replay_regularization|orthogonal_regularization"
      r"|exploration_sigma|saturation_tolerance)$", _non_negative, "a number >= 0"),
     (r"(^|\.)(validation_fraction|floor_quantile|absorbing_quantile|fraction)$", _fraction, "a number in [0, 1)"),

@@ -13,6 +13,7 @@ from torchrl_ndi.density.base import DensityModel
 from torchrl_ndi.density.ebm import EnergyModel
 from torchrl_ndi.density.made import MADE
 from torchrl_ndi.objectives.density_nll import DensityNLLLoss
+from torchrl_ndi.objectives.denoising_score_matching import DenoisingScoreMatchingLoss
 from torchrl_ndi.objectives.score_matching import SlicedScoreMatchingLoss
 from torchrl_ndi.training.supervised import FitResult, fit_loss_module, split_data
 
@@ -33,10 +34,12 @@ def make_density_loss(
     num_components: int = 1,
     spectral_norm: bool = True,
     ssm_variant: str = "ssm_vr",
+    dsm_noise: float | None = None,
     device: str | torch.device | None = None,
-) -> DensityNLLLoss | SlicedScoreMatchingLoss:
+) -> DensityNLLLoss | SlicedScoreMatchingLoss | DenoisingScoreMatchingLoss:
     """A fresh density model and its phase-1 loss: MADE with maximum likelihood, or the EBM with
-    sliced score matching (Kim et al., NeurIPS 2021, appendix B); the model is ``.density``.
+    sliced score matching (Kim et al., NeurIPS 2021, appendix B) or, with ``dsm_noise``, denoising
+    score matching; the model is ``.density``.
 
     Args:
         model: ``"made"`` or ``"ebm"`` (:data:`DENSITY_MODELS`).
@@ -46,7 +49,10 @@ def make_density_loss(
         hidden_sizes: hidden layers of either model. Default ``(256, 256)``.
         num_components: MADE only: Gaussians per conditional. Default ``1``.
         spectral_norm: spectral normalisation on every layer. Default ``True``.
-        ssm_variant: EBM only: the score-matching variant. Default ``"ssm_vr"``.
+        ssm_variant: EBM only: the sliced score-matching variant. Default ``"ssm_vr"``.
+        dsm_noise: EBM only: fit by :class:`~torchrl_ndi.objectives.DenoisingScoreMatchingLoss` at this
+            noise (expert standard deviations) instead of sliced score matching. Default ``None`` (the
+            paper's sliced score matching).
         device: where the model lives. Default: torch's default device.
 
     Examples:
@@ -56,6 +62,9 @@ def make_density_loss(
         ('SlicedScoreMatchingLoss', 'EnergyModel')
     """
     hidden_sizes = tuple(hidden_sizes)
+    if dsm_noise is not None and model != "ebm":
+        raise ValueError(f"dsm_noise is for the energy model (model='ebm'); MADE is fitted by maximum likelihood, "
+                         f"got model={model!r}, dsm_noise={dsm_noise}. Leave it unset (null).")
     if model == "made":
         density = MADE(observation_dim, action_dim, hidden_sizes=hidden_sizes, num_components=num_components,
                        spectral_norm=spectral_norm).to(device)
@@ -63,6 +72,8 @@ def make_density_loss(
     if model == "ebm":
         density = EnergyModel(observation_dim, action_dim, hidden_sizes=hidden_sizes,
                               spectral_norm=spectral_norm).to(device)
+        if dsm_noise is not None:
+            return DenoisingScoreMatchingLoss(density, noise_std=dsm_noise)
         return SlicedScoreMatchingLoss(density, variant=ssm_variant)
     raise ValueError(f"model must be one of {DENSITY_MODELS}, got {model!r}.")
 

@@ -25,7 +25,7 @@ def density_from_config(density: Mapping[str, Any], demonstrations: TensorDictBa
     """Phase 1 of NDI: the density ``q(s, a)`` of the expert's pairs, fitted once and kept at ``path``.
 
     MADE by maximum likelihood, or the EBM by sliced score matching (Kim et al., NeurIPS 2021,
-    appendix B), as ``density.model`` says, with the block's sizes, rate, epochs, batch and
+    appendix B) or, with ``density.dsm_noise``, denoising score matching, as ``density.model`` says, with the block's sizes, rate, epochs, batch and
     validation share (``examples/config/ndi_sac.yaml`` documents each). If ``path`` exists (a
     resumed run) the saved model is loaded instead of fitted again.
     """
@@ -35,7 +35,7 @@ def density_from_config(density: Mapping[str, Any], demonstrations: TensorDictBa
     obs_dim, act_dim = demonstrations["observation"].shape[-1], demonstrations["action"].shape[-1]
     loss = make_density_loss(density["model"], obs_dim, act_dim, hidden_sizes=density["hidden_sizes"],
                              num_components=density["num_components"], spectral_norm=density["spectral_norm"],
-                             ssm_variant=density["ssm_variant"], device=device)
+                             ssm_variant=density["ssm_variant"], dsm_noise=density.get("dsm_noise"), device=device)
     # .get: the configs of runs started before min_updates existed lack it (they fitted by epochs alone)
     fit_density(loss, demonstrations, epochs=density["epochs"], min_updates=density.get("min_updates", 0),
                 batch_size=density["batch_size"], lr=density["lr"],

@@ -113,7 +113,9 @@ class RunFolder:
 
         Raises:
             RunFolderError: another process holds the folder.
-            RunConfigMismatch: the folder was written under another configuration.
+            RunConfigMismatch: the folder was written under another configuration. A key that only one
+                of the two configs has, at ``None`` (an option added later and left unset, whose ``None``
+                is the earlier behaviour), is not a difference.
         """
         folder = Path(path)
         folder.mkdir(parents=True, exist_ok=True)
@@ -139,7 +141,10 @@ class RunFolder:
                     raise RunConfigMismatch(f"{stored_path} is unreadable ({err}); delete it only if this folder's "
                                             "runs used the current config.") from err
                 stored = _identity(stored, volatile)
-                diff = [k for k in sorted(set(stored) | set(identity)) if stored.get(k, "<unset>") != identity.get(k, "<unset>")]
+                # an option added after the folder's run began, left at null (each such option's "off", the earlier
+                # behaviour: reward.ceiling_quantile, density.dsm_noise), is the same run
+                diff = [k for k in sorted(set(stored) | set(identity))
+                        if stored.get(k, None) != identity.get(k, None)]
                 if diff:
                     lines = [f"  {k}: {stored.get(k, '<unset>')!r} in the folder, now {identity.get(k, '<unset>')!r}"
                              for k in diff]
