@@ -105,7 +105,7 @@ VARIANTS["fit-16k-updates+log-soft-floor+ceiling+off-support-relative"] = [
 # that row with the energy model fitted by denoising score matching at 0.3 expert stds instead of sliced score
 # matching: capped, seeds 1 and 2 still lived 130-270 steps at -6 to -2 spreads a step and never hopped to 300k; gradient
 # ascent on the sliced fit's log q found peaks far above the expert's highest pair within 1 expert std of its pairs, the
-# denoising fit's stayed near it (benchmarks/results/ebm_peaks.md)
+# denoising fit's stayed near it (benchmarks/results/ebm_peaks_seed{0,1,2}.md)
 VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative"] = [
     *VARIANTS["fit-16k-updates+log-soft-floor+ceiling+off-support-relative"], "density.dsm_noise=0.3"]
 # plain NDI with the state-occupancy entropy of NDI's objective measured by nearest neighbours

@@ -27,14 +27,15 @@ class DenoisingScoreMatchingLoss(StateActionLoss):
     phase-1 objective of Kim et al. ("Imitation with Neural Density Models", NeurIPS 2021):
     sliced score matching constrains the score only at the expert's own pairs, and between and
     around them the fitted energy is free. On Hopper-v5 from one demonstration, gradient ascent
-    on such a fit's ``log q`` within 1 expert std of the expert's pairs (every coordinate)
-    reached 25 robust spreads above the expert's median, whose highest pair is at 0.7, and a
-    learner found and farmed such peaks (``benchmarks/ebm_peaks.py``,
-    ``docs/source/design.rst``). Here the score is fitted wherever the noise puts ``z'``, so
-    near the support the energy has the smoothed data's shape. At ``sigma = 0.3`` the same
-    ascent stayed within 0.1 spreads of the expert's highest pair. NEAR (Diwan et al., ICLR
-    2025) learns such noise-conditioned energies for imitation rewards and anneals the noise;
-    this loss fits one level.
+    on such a fit's ``log q``, each coordinate kept within 1 expert std of an expert pair, reached
+    25 and 37 robust spreads above the expert's median (two seeds), whose highest pair is at
+    0.7, and learners found and farmed such peaks (``benchmarks/ebm_peaks.py``,
+    ``benchmarks/results/ebm_peaks_seed*.md``, ``docs/source/design.rst``). Here the score is
+    fitted wherever the noise puts ``z'``, so near the support the energy has the smoothed
+    data's shape: at ``sigma = 0.3`` the same ascent stayed within 0.15 spreads of the expert's
+    highest pair, as maximum likelihood's MADE does. NEAR (Diwan et al., ICLR 2025) learns such
+    noise-conditioned energies for imitation rewards and anneals the noise; this loss fits one
+    level.
 
     Args:
         density: the model to fit (typically :class:`~torchrl_ndi.density.EnergyModel`).
