@@ -8,7 +8,7 @@ from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 
 from torchrl_ndi.density.base import DensityModel
-from torchrl_ndi.transforms.reward_shape import DensityRewardShape, expert_log_probs
+from torchrl_ndi.transforms.reward_shape import DensityRewardShape, expert_log_probs, robust_center_spread
 
 __all__ = ["DensitySupportMetrics"]
 
@@ -84,10 +84,10 @@ class DensitySupportMetrics:
             raise ValueError(f"spread must be > 0, got {spread}.")
         if tail < 1:
             raise ValueError(f"tail must be >= 1, got {tail}.")
-        q25, median, q75 = torch.quantile(log_q, torch.tensor([0.25, 0.5, 0.75], dtype=torch.float64)).tolist()
+        median, iqr_spread = robust_center_spread(log_q)
         self.density = density
         self.center = float(median if center is None else center)
-        self.spread = float(max((q75 - q25) / 1.349, 1e-3) if spread is None else spread)
+        self.spread = float(iqr_spread if spread is None else spread)
         self.expert_max = float(log_q.max())
         self.tail = int(tail)
         self.observation_key, self.action_key = observation_key, action_key
@@ -134,12 +134,12 @@ class DensitySupportMetrics:
         rollouts: Sequence[TensorDictBase] = getattr(episodes, "rollouts", episodes)
         if len(rollouts) == 0:
             raise ValueError("No episodes to measure: pass at least one rollout.")
-        per_episode = [self.log_q(r.reshape(-1)) for r in rollouts]
-        log_q = torch.cat(per_episode)
+        flat = [r.reshape(-1) for r in rollouts]
+        log_q = self.log_q(torch.cat(flat, 0)).double()  # one forward for the whole evaluation
         if not bool(torch.isfinite(log_q).all()):
             raise ValueError("The density gives a non-finite log q on some evaluated pairs.")
-        z = (log_q.double() - self.center) / self.spread
-        tails = torch.stack([((lq[-self.tail:].double() - self.center) / self.spread).mean() for lq in per_episode])
+        z = (log_q - self.center) / self.spread
+        tails = torch.stack([zz[-self.tail:].mean() for zz in torch.split(z, [f.shape[0] for f in flat])])
         return {f"{self.prefix}log_q_z_median": float(z.median()),
                 f"{self.prefix}log_q_z_tail": float(tails.mean()),
-                f"{self.prefix}share_above_expert_max": float((log_q.double() > self.expert_max).double().mean())}
+                f"{self.prefix}share_above_expert_max": float((log_q > self.expert_max).double().mean())}

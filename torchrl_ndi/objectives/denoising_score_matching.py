@@ -33,9 +33,9 @@ class DenoisingScoreMatchingLoss(StateActionLoss):
     ``benchmarks/results/ebm_peaks_seed*.md``, ``docs/source/design.rst``). Here the score is
     fitted wherever the noise puts ``z'``, so near the support the energy has the smoothed
     data's shape: at ``sigma = 0.3`` the same ascent stayed within 0.15 spreads of the expert's
-    highest pair, as maximum likelihood's MADE does. NEAR (Diwan et al., ICLR 2025) learns such
-    noise-conditioned energies for imitation rewards and anneals the noise; this loss fits one
-    level.
+    highest pair (MADE's maximum-likelihood fit: 0.35 above its expert's). NEAR (Diwan et al.,
+    ICLR 2025) learns such noise-conditioned energies for imitation rewards and anneals the
+    noise; this loss fits one level.
 
     Args:
         density: the model to fit (typically :class:`~torchrl_ndi.density.EnergyModel`).

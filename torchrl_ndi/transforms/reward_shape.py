@@ -95,6 +95,14 @@ def _finite_1d(values: torch.Tensor, name: str) -> torch.Tensor:
     return x
 
 
+def robust_center_spread(log_q: torch.Tensor) -> tuple[float, float]:
+    """The median of 1-D ``log q`` values and their interquartile range / 1.349 (at least ``1e-3``),
+    a standard deviation's robust counterpart."""
+    q25, center, q75 = torch.quantile(log_q.double(), torch.tensor([0.25, 0.5, 0.75], dtype=torch.float64,
+                                                                  device=log_q.device)).tolist()
+    return center, max((q75 - q25) / 1.349, 1e-3)
+
+
 @torch.no_grad()
 def expert_log_probs(
     density: DensityModel,
@@ -250,8 +258,7 @@ class DensityRewardShape:
         if not (floor_margin >= 0 and math.isfinite(floor_margin)):
             raise ValueError(f"floor_margin must be a finite number >= 0, got {floor_margin}.")
         log_q = _finite_1d(expert_log_q, "expert_log_q")
-        q25, center, q75 = torch.quantile(log_q, torch.tensor([0.25, 0.5, 0.75], dtype=torch.float64)).tolist()
-        spread = max((q75 - q25) / 1.349, 1e-3)
+        center, spread = robust_center_spread(log_q)
         if perturbed_log_q is not None:
             spread = max(spread, center - float(_finite_1d(perturbed_log_q, "perturbed_log_q").median()))
         if ceiling_quantile is not None and not 0.5 <= ceiling_quantile <= 1.0:
