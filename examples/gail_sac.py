@@ -19,6 +19,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
+from torchrl_ndi.metrics import TrainingEpisodes
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
     Checkpointer,
@@ -94,12 +95,13 @@ def main(cfg: DictConfig) -> float:
     updates = 0
 
     # ---- SAC on the discriminator reward, and discriminator steps ----------------------------
+    episodes = TrainingEpisodes()  # the collected episodes' lengths and env returns (train/episode_*)
     for data in collector:
         data = data.reshape(-1)
         replay_buffer.extend(data)
         frames += data.numel()
         bar.update(data.numel())
-        metrics = {}
+        metrics = episodes.update(data)  # the training episodes that ended in this batch
         for _ in range(schedule.updates(frames=frames, new_frames=data.numel())):
             batch = replay_buffer.sample()  # scored by the current discriminator
             metrics.update({f"train/{k}": v for k, v in sac.step(batch).items()})

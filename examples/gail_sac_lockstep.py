@@ -21,6 +21,7 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl_ndi.data import interleave_seeds, make_lockstep_replay_buffer
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
+from torchrl_ndi.metrics import TrainingEpisodes
 from torchrl_ndi.training import (
     Checkpointer,
     GAILDiscriminator,
@@ -92,11 +93,12 @@ def main(cfg: DictConfig) -> list[float]:
     # ---- SAC on each seed's discriminator reward, and each seed's discriminator step ---------------
     random_warmup = cfg.bc_pretrain.epochs == 0  # a BC-pretrained actor collects the warm-up itself
     agent.policy.uniform = random_warmup and frames < cfg.sac.init_random_frames
+    episodes = TrainingEpisodes()  # each seed's collected episodes: lengths and env returns (train/episode_*)
     for data in collector:  # [K, n]: seed k's transitions in row k
         replay_buffer.extend(interleave_seeds(data, k))
         frames += data.shape[1]
         bar.update(data.shape[1])
-        metrics, seed_metrics = {}, [{} for _ in seeds]
+        metrics, seed_metrics = {}, episodes.update_rows(data)  # each seed's training episodes that ended
         for _ in range(schedule.updates(frames=frames, new_frames=data.shape[1])):
             batch = replay_buffer.sample().reshape(k, -1)  # scored by each seed's current discriminator
             metrics = agent.updater.step(batch)  # every entry of shape [K]
@@ -105,7 +107,7 @@ def main(cfg: DictConfig) -> list[float]:
                 for index, (gail, seed_demos, gen) in enumerate(zip(discriminators, demos,
                                                                      agent.sampling_generators)):
                     expert = seed_demos[torch.randint(0, seed_demos.shape[0], (cfg.sac.batch_size,), generator=gen)]
-                    seed_metrics[index] = {f"train/{name}": v for name, v in gail.step(batch[index], expert).items()}
+                    seed_metrics[index].update({f"train/{name}": v for name, v in gail.step(batch[index], expert).items()})
         if metrics:  # the last update's batch, not one mean per update
             metrics["gail_reward"] = batch["next", "reward"].reshape(k, -1).mean(1)
         agent.policy.uniform = random_warmup and frames < cfg.sac.init_random_frames

@@ -25,7 +25,7 @@ from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 from torchrl_ndi.data import ExpertReplayMix, random_policy_transitions
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.envs import make_env
-from torchrl_ndi.metrics import DensitySupportMetrics
+from torchrl_ndi.metrics import DensitySupportMetrics, TrainingEpisodes
 from torchrl_ndi.objectives import NWJCriticLoss
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
@@ -131,11 +131,12 @@ def main(cfg: DictConfig) -> float:
                            total_frames=total, frames=frames, bar=bar)
 
     # ---- Phase 2: SAC on the NDI reward ----------------------------------------------------------
+    episodes = TrainingEpisodes()  # the collected episodes' lengths and env returns (train/episode_*)
     for data in collector:
         replay_buffer.extend(data.reshape(-1))
         frames += data.numel()
         bar.update(data.numel())
-        metrics = {}
+        metrics = episodes.update(data)  # the training episodes that ended in this batch
         for _ in range(schedule.updates(frames=frames, new_frames=data.numel())):
             batch = sampler.sample()  # the NDI reward is computed here, on the sampled batch
             metrics.update({f"train/{k}": v for k, v in sac.step(batch).items()})

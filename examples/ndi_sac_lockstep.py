@@ -30,7 +30,7 @@ from torchrl_ndi.data import (
 )
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
-from torchrl_ndi.metrics import DensitySupportMetrics
+from torchrl_ndi.metrics import DensitySupportMetrics, TrainingEpisodes
 from torchrl_ndi.training import (
     Checkpointer,
     density_from_config,
@@ -120,20 +120,22 @@ def main(cfg: DictConfig) -> list[float]:
     # the warm-up: uniform actions per seed, or a BC-pretrained actor's own
     random_warmup = cfg.bc_pretrain.epochs == 0
     agent.policy.uniform = random_warmup and frames < cfg.sac.init_random_frames
+    episodes = TrainingEpisodes()  # each seed's collected episodes: lengths and env returns (train/episode_*)
     for data in collector:  # [K, n]: seed k's transitions in row k
         replay_buffer.extend(interleave_seeds(data, k))
         frames += data.shape[1]
         bar.update(data.shape[1])
-        metrics = {}
+        metrics, seed_metrics = {}, episodes.update_rows(data)  # each seed's training episodes that ended
         for _ in range(schedule.updates(frames=frames, new_frames=data.shape[1])):
             batch = sampler.sample()  # [K, B]; each seed's NDI reward is computed here
             metrics = agent.updater.step(batch)  # every entry of shape [K]
         if metrics:  # the last update's batch, not one mean per update
             metrics["ndi_reward"] = batch["next", "reward"].reshape(k, -1).mean(1)
         agent.policy.uniform = random_warmup and frames < cfg.sac.init_random_frames
-        bounds = [{"train/mi_estimate": c.bound} if cfg.reward.critic == "adaptive" and c.bound is not None else {}
-                  for c in critics]  # NWJ bound of each seed's recent transitions
-        recorder.record(frames, data.shape[1], metrics, bounds)  # each seed evaluated and logged when due
+        for seed_metric, c in zip(seed_metrics, critics):  # NWJ bound of each seed's recent transitions
+            if cfg.reward.critic == "adaptive" and c.bound is not None:
+                seed_metric["train/mi_estimate"] = c.bound
+        recorder.record(frames, data.shape[1], metrics, seed_metrics)  # each seed evaluated and logged when due
     bar.close()
     if collector:
         collector.shutdown()

@@ -19,6 +19,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from torchrl_ndi.data import interleave_seeds, make_lockstep_replay_buffer
 from torchrl_ndi.envs import make_env
+from torchrl_ndi.metrics import TrainingEpisodes
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.training import (
     Checkpointer,
@@ -87,18 +88,19 @@ def main(cfg: DictConfig) -> list[float]:
     # ---- Phase 2: SAC on each seed's RED reward, K seeds per step ----------------------------------
     random_warmup = cfg.bc_pretrain.epochs == 0  # a BC-pretrained actor collects the warm-up itself
     agent.policy.uniform = random_warmup and frames < cfg.sac.init_random_frames
+    episodes = TrainingEpisodes()  # each seed's collected episodes: lengths and env returns (train/episode_*)
     for data in collector:  # [K, n]: seed k's transitions in row k
         replay_buffer.extend(interleave_seeds(data, k))
         frames += data.shape[1]
         bar.update(data.shape[1])
-        metrics = {}
+        metrics, seed_metrics = {}, episodes.update_rows(data)  # each seed's training episodes that ended
         for _ in range(schedule.updates(frames=frames, new_frames=data.shape[1])):
             batch = replay_buffer.sample().reshape(k, -1)  # each seed's RED reward is computed here
             metrics = agent.updater.step(batch)  # every entry of shape [K]
         if metrics:  # the last update's batch, not one mean per update
             metrics["red_reward"] = batch["next", "reward"].reshape(k, -1).mean(1)
         agent.policy.uniform = random_warmup and frames < cfg.sac.init_random_frames
-        recorder.record(frames, data.shape[1], metrics)  # each seed evaluated and logged when due; a checkpoint
+        recorder.record(frames, data.shape[1], metrics, seed_metrics)  # each seed evaluated and logged when due; a checkpoint
     bar.close()
     if collector:
         collector.shutdown()

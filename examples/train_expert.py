@@ -15,6 +15,7 @@ from omegaconf import DictConfig, OmegaConf
 from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
 from torchrl_ndi.envs import make_env
+from torchrl_ndi.metrics import TrainingEpisodes
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
     Checkpointer,
@@ -78,11 +79,12 @@ def main(cfg: DictConfig) -> float:
                            total_frames=total, frames=frames, bar=bar)
 
     # ---- SAC on the env reward ------------------------------------------------------------
+    episodes = TrainingEpisodes()  # the collected episodes' lengths and env returns (train/episode_*)
     for data in collector:
         replay_buffer.extend(data.reshape(-1))
         frames += data.numel()
         bar.update(data.numel())
-        metrics = {}
+        metrics = episodes.update(data)  # the training episodes that ended in this batch
         for _ in range(schedule.updates(frames=frames, new_frames=data.numel())):
             metrics.update({f"train/{k}": v for k, v in sac.step(replay_buffer.sample()).items()})
         recorder.record(frames, data.numel(), metrics)  # evaluate, log and checkpoint when due

@@ -16,6 +16,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from torchrl_ndi.data import interleave_seeds, make_lockstep_replay_buffer
 from torchrl_ndi.envs import make_env
+from torchrl_ndi.metrics import TrainingEpisodes
 from torchrl_ndi.training import (
     Checkpointer,
     LockstepRecorder,
@@ -69,15 +70,16 @@ def main(cfg: DictConfig) -> list[float]:
 
     # ---- SAC on the env reward, K seeds per step ----------------------------------------------
     agent.policy.uniform = frames < cfg.sac.init_random_frames  # SAC's warm-up: uniform actions per seed
+    episodes = TrainingEpisodes()  # each seed's collected episodes: lengths and env returns (train/episode_*)
     for data in collector:  # [K, n]: seed k's transitions in row k
         replay_buffer.extend(interleave_seeds(data, k))
         frames += data.shape[1]
         bar.update(data.shape[1])
-        metrics = {}
+        metrics, seed_metrics = {}, episodes.update_rows(data)  # each seed's training episodes that ended
         for _ in range(schedule.updates(frames=frames, new_frames=data.shape[1])):
             metrics = agent.updater.step(replay_buffer.sample().reshape(k, -1))  # every entry of shape [K]
         agent.policy.uniform = frames < cfg.sac.init_random_frames
-        recorder.record(frames, data.shape[1], metrics)  # each seed evaluated and logged when due; a checkpoint
+        recorder.record(frames, data.shape[1], metrics, seed_metrics)  # each seed evaluated and logged when due; a checkpoint
     bar.close()
     if collector:
         collector.shutdown()

@@ -27,6 +27,7 @@ from torchrl_ndi.agents import (
 )
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
+from torchrl_ndi.metrics import TrainingEpisodes
 from torchrl_ndi.objectives import ValueDICELoss
 from torchrl_ndi.training import (
     BestPolicyEvaluator,
@@ -109,16 +110,17 @@ def main(cfg: DictConfig) -> float:
                            total_frames=total, frames=frames, bar=bar)
 
     # ---- The min-max game on expert and replay batches ----------------------------------------
+    episodes = TrainingEpisodes()  # the collected episodes' lengths and env returns (train/episode_*)
     for data in collector:
         replay_buffer.extend(data.reshape(-1))
         frames += data.numel()
         bar.update(data.numel())
-        metrics = {}
+        metrics = episodes.update(data)  # the training episodes that ended in this batch
         for _ in range(schedule.updates(frames=frames, new_frames=data.numel())):
             batch = replay_buffer.sample()
             batch["expert"] = expert_buffer.sample()
             out = updater.step(batch)  # one backward of the summed loss_* terms, then both Adam steps
-            metrics = {f"train/{k}": v for k, v in out.items()}  # the last update's values
+            metrics.update({f"train/{k}": v for k, v in out.items()})  # the last update's values
 
         recorder.record(frames, data.numel(), metrics)  # evaluate, log and checkpoint when due
         collector.update_policy_weights_()

@@ -62,3 +62,18 @@ def run_scripts(commands: list[list[str]], *, timeout: float = 900) -> list[subp
     for proc in procs:
         assert proc.returncode == 0, proc.stderr[-3000:]
     return procs
+
+
+def assert_training_episodes(run_dir, *, frames: int, max_steps: int, unfinished: int = 1) -> None:
+    """A run folder's ``train/episode_*`` logs: each episode 1 to ``max_steps`` long, and together every collected
+    frame but those of the ``unfinished`` episodes (one per run and resume) cut off at a run's end."""
+    scalars = run_dir / "logs" / "scalars" / "train"
+
+    def read(name):
+        return {int(r.split(",")[0]): float(r.split(",")[1]) for r in (scalars / f"{name}.csv").read_text().split()}
+
+    lengths, counts, returns = read("episode_length"), read("episodes"), read("episode_return")
+    assert lengths and lengths.keys() == counts.keys() == returns.keys()
+    assert all(1 <= v <= max_steps for v in lengths.values()), lengths
+    counted = sum(lengths[step] * counts[step] for step in lengths)
+    assert frames - unfinished * max_steps <= counted <= frames, (counted, frames)

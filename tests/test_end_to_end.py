@@ -10,7 +10,7 @@ import torch
 
 from torchrl_ndi.envs import POINT_REACH_ID
 
-from conftest import assert_beats_random, point_reach_random_returns, run_scripts
+from conftest import assert_beats_random, assert_training_episodes, point_reach_random_returns, run_scripts
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = [
@@ -66,6 +66,8 @@ def test_example_checkpoints_and_resumes(tmp_path):
     shares = (run_dir / "logs" / "scalars" / "eval" / "share_above_expert_max.csv").read_text().split()
     assert [int(r.split(",")[0]) for r in shares] == [300, 600, 900]
     assert all(0.0 <= float(r.split(",")[1]) <= 1.0 for r in shares)
+    # the training episodes (PointReach: at most 50 steps), one left unfinished at the end of each run
+    assert_training_episodes(run_dir, frames=900, max_steps=50, unfinished=2)
 
 
 @pytest.mark.parametrize("script,extra", [
@@ -88,6 +90,8 @@ def test_baseline_examples_run_and_write_their_policy(tmp_path, script, extra):
     assert policies, "the example wrote no policy"
     saved = torch.load(policies[0], weights_only=True)
     assert torch.isfinite(torch.tensor(saved["eval_return"]))
+    if script != "bc.py":  # an off-policy learner logs its training episodes
+        assert_training_episodes(policies[0].parent, frames=400, max_steps=50)
 
 
 def test_reward_options_reach_the_run_and_the_diagnostic_is_written(tmp_path):

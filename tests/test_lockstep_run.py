@@ -13,7 +13,7 @@ from torchrl_ndi.envs import POINT_REACH_ID
 from torchrl_ndi.sweeps.report import collect_runs
 from torchrl_ndi.training import load_policy
 
-from conftest import assert_beats_random, point_reach_random_returns
+from conftest import assert_beats_random, assert_training_episodes, point_reach_random_returns
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = ["env=point_reach", "sac.hidden_sizes=[64,64]", "sac.batch_size=128", "sac.frames_per_batch=50",
@@ -56,6 +56,7 @@ def test_each_seed_gets_its_own_run_folder_and_the_group_resumes(tmp_path):
         # the seed's best policy loads as any single run's does
         actor, record, env_id = load_policy(folder)
         assert env_id == POINT_REACH_ID and record["frames"] in (300, 600, 900)
+        assert_training_episodes(folder, frames=900, max_steps=50, unfinished=2)  # the seed's episodes, resumed
     assert finals[0] != finals[1]  # two seeds, two different policies
     # a sweep report of the log folder reads the seeds as two train_expert.py runs
     records = collect_runs(tmp_path)
@@ -104,6 +105,7 @@ def test_ndi_lockstep_seeds_have_their_own_density_reward_and_folder(tmp_path):
         for metric in ("imitation_return", "log_q_z_tail"):  # the seed's own density monitor, as a single run's
             rows = (folder / "logs" / "scalars" / "eval" / f"{metric}.csv").read_text().split()
             assert [int(r.split(",")[0]) for r in rows] == [300, 600]
+        assert_training_episodes(folder, frames=600, max_steps=50)  # the seed's own collected episodes
         densities.append(torch.load(folder / "density.pt", weights_only=False))
     # two seeds, two demonstrations subsets and fits: the density models differ
     first, second = (d["state_dict"] for d in densities)
@@ -135,4 +137,5 @@ def test_baseline_lockstep_seeds_each_write_their_run(tmp_path, script, method, 
         folder = tmp_path / f"{method}_sac" / POINT_REACH_ID / f"seed{record.spec.seed}"
         rows = (folder / "logs" / "scalars" / "eval" / f"{log}.csv").read_text().split()
         assert [int(r.split(",")[0]) for r in rows] == [200, 400]
+        assert_training_episodes(folder, frames=400, max_steps=50)
     assert records[0].eval_return != records[1].eval_return

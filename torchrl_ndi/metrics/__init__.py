@@ -6,6 +6,7 @@ from torchrl_ndi.metrics.random_policy import StandardNormalPolicy
 from torchrl_ndi.metrics.reward_diagnostic import RewardDiagnostic, RewardGroupStatistics, diagnose_reward
 from torchrl_ndi.metrics.sample_efficiency import steps_to_threshold
 from torchrl_ndi.metrics.scores import normalized_score
+from torchrl_ndi.metrics.training_episodes import TrainingEpisodes
 
 __all__ = [
     "AggregateEstimate",
@@ -14,6 +15,7 @@ __all__ = [
     "RewardGroupStatistics",
     "diagnose_reward",
     "StandardNormalPolicy",
+    "TrainingEpisodes",
     "expected_policy_kl",
     "gaussian_kl",
     "interquartile_mean",
