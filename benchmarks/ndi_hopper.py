@@ -133,7 +133,8 @@ PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.int
 PAPER_TABLE9 = {"made": "0.8M +- 0.2M", "ebm": "0.5M +- 0.1M"}
 PAPER_TABLE9_NOTE = "env steps to expert level with 25 demonstrations (appendix, Table 9)"
 CURVES = ("eval/return.csv", "eval/imitation_return.csv", "eval/episode_length.csv", "train/loss_actor.csv", "train/alpha.csv", "train/fps.csv",
-          "train/mi_estimate.csv", "eval/share_above_expert_max.csv", "eval/log_q_z_tail.csv", "eval/log_q_z_median.csv")
+          "train/mi_estimate.csv", "eval/share_above_expert_max.csv", "eval/log_q_z_tail.csv", "eval/log_q_z_median.csv",
+          "train/episode_length.csv", "train/episode_return.csv", "train/episodes.csv")
 
 
 def command(variant: str, seeds: list[int], out: Path, env: str, model: str, frames: int, threads: int = 1) -> list[str]:
