@@ -108,6 +108,12 @@ VARIANTS["fit-16k-updates+log-soft-floor+ceiling+off-support-relative"] = [
 # denoising fit's stayed near it (benchmarks/results/ebm_peaks_seed{0,1,2}.md)
 VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative"] = [
     *VARIANTS["fit-16k-updates+log-soft-floor+ceiling+off-support-relative"], "density.dsm_noise=0.3"]
+# the capped soft floor with MADE at its default fit (the paper's 200 epochs; MADE's maximum-likelihood fit needs no
+# 16k updates, and its log q is normalised: the ascent stayed 0.35 spreads above its expert's highest pair,
+# benchmarks/results/ebm_peaks_seed0.md): every MADE row so far used the robust shape, which saturates above the
+# expert's median and pays a standing hopper -log(1 + |z|) instead of the soft floor's -|z|, and stood still
+VARIANTS["log-soft-floor+ceiling+off-support-relative"] = [
+    *VARIANTS["off-support-relative"], "reward.shape=log_soft_floor", "reward.ceiling_quantile=0.99"]
 # plain NDI with the state-occupancy entropy of NDI's objective measured by nearest neighbours
 # (reward.occupancy_entropy=1: the objective's weight, nats against log q's) beside the SAELBO: with it the
 # whole-policy ranking of MADE's 200-epoch fit, the deepest trap measured, puts four of the five noisy hoppers
