@@ -137,7 +137,12 @@ def report(args: argparse.Namespace) -> None:
               "- `ours`: the library's default SAC (`examples/train_expert.py`) on the env's own reward: the oracle",
               "- the curves are copies under `curves/<env>/<impl>/seed<N>/`; the seed-0 runs of 2026-12-16 (to "
               "210k and 240k steps, and NDI runs beside them) were reported before copies were kept: their table "
-              "is in this file's history at commit 3fedef2"]
+              "is in this file's history at commit 3fedef2",
+              "- Walker2d-v5 `sb3` seed 0: its first run (2026-12-20) was lost with its machine beyond its 100k "
+              "checkpoint; the run resumed from that checkpoint (2026-12-21), and again at 150k and 250k. SB3's "
+              "checkpoint holds neither its random state nor the episode under way, so from 100k on this curve is "
+              "not the lost run's (to 230k: "
+              "in this file's history at commit 37cf630); it is the same run to 100k"]
     lines += ["", "Each run's command is in `commands.txt`; the protocol is the docstring of "
               "`benchmarks/learner_vs_sb3.py`. Runs of one table ran side by side on the same machine, 1 thread "
               "each, beside other jobs; returns do not depend on the load, wall times do.", ""]
