@@ -108,6 +108,12 @@ VARIANTS["fit-16k-updates+log-soft-floor+ceiling+off-support-relative"] = [
 # denoising fit's stayed near it (benchmarks/results/ebm_peaks_seed{0,1,2}.md)
 VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative"] = [
     *VARIANTS["fit-16k-updates+log-soft-floor+ceiling+off-support-relative"], "density.dsm_noise=0.3"]
+# that row at a longer horizon (sac.gamma=0.995 instead of SAC's 0.99): its seed-2 critic foresaw every fall, and at
+# 0.99 a fall after 226 steps gave up 10 % of the start's value while the steps before it paid more than the
+# episode's mean (benchmarks/results/value_along_episode/); a copy resumed at 0.995 from 270k lived 240-291 steps
+# against the row's 239-244 before its critic caught up: this row runs the horizon from the start
+VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+gamma-0.995"] = [
+    *VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative"], "sac.gamma=0.995"]
 # the capped soft floor with MADE at its default fit (the paper's 200 epochs; MADE's maximum-likelihood fit needs no
 # 16k updates, and its log q is normalised: the ascent stayed 0.35 spreads above its expert's highest pair,
 # benchmarks/results/ebm_peaks_seed0.md): every MADE row so far used the robust shape, which saturates above the
