@@ -21,24 +21,53 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
 import gymnasium as gym
 import torch
-from tensordict import TensorDict
+from tensordict import TensorDict, TensorDictBase
+from torchrl.envs import Compose
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_ndi.atomic_io import atomic_write_text
 from torchrl_ndi.data import random_policy_transitions
+from torchrl_ndi.density import DensityModel
 from torchrl_ndi.density.serialization import load_density
 from torchrl_ndi.envs import make_env
 from torchrl_ndi.experts import expert_demonstrations
 from omegaconf import OmegaConf
 
 from torchrl_ndi.training import load_policy, mi_critic_from_config, ndi_reward_from_config
+from torchrl_ndi.transforms import DensityRewardShape
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sac_throughput import report_header  # noqa: E402
+
+
+@dataclass
+class RunReward:
+    """A run folder's config, density, demonstrations and NDI reward, rebuilt as ``examples/ndi_sac.py`` builds them."""
+
+    config: dict
+    env_id: str
+    density: DensityModel
+    demos: TensorDictBase
+    transform: Compose
+    shape: DensityRewardShape
+
+
+def run_reward(run_dir: Path, *, max_steps: int) -> RunReward:
+    """The run's own reward: its config, its ``density.pt``, its seed's demonstrations and a random policy's pairs."""
+    cfg = OmegaConf.to_container(OmegaConf.load(run_dir / ".hydra" / "config.yaml"), resolve=True)
+    env_id = cfg["env"]["name"]
+    density = load_density(run_dir / "density.pt").eval()
+    demos = expert_demonstrations(env_id, seed=cfg["seed"], **cfg["demonstrations"])
+    random_pairs = random_policy_transitions(make_env(env_id), max_steps=max_steps, seed=cfg["seed"])
+    transform, shape = ndi_reward_from_config(cfg["reward"], density, mi_critic_from_config(cfg["reward"], demos),
+                                              demos, gamma=cfg["sac"]["gamma"], random_transitions=random_pairs,
+                                              seed=cfg["seed"])
+    return RunReward(cfg, env_id, density, demos, transform, shape)
 
 
 @torch.no_grad()
@@ -73,13 +102,8 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     torch.set_num_threads(1)
     actor, record, env_id = load_policy(args.run, which=args.which)
-    cfg = OmegaConf.to_container(OmegaConf.load(args.run / ".hydra" / "config.yaml"), resolve=True)
-    density = load_density(args.run / "density.pt").eval()
-    # the run's demonstrations and reward shape, as examples/ndi_sac.py builds them
-    demos = expert_demonstrations(env_id, seed=cfg["seed"], **cfg["demonstrations"])
-    random_pairs = random_policy_transitions(make_env(env_id), max_steps=args.max_steps, seed=cfg["seed"])
-    _, shape = ndi_reward_from_config(cfg["reward"], density, mi_critic_from_config(cfg["reward"], demos), demos,
-                                      gamma=cfg["sac"]["gamma"], random_transitions=random_pairs, seed=cfg["seed"])
+    run = run_reward(args.run, max_steps=args.max_steps)
+    density, demos, shape = run.density, run.demos, run.shape
     states, actions, ret = rollout(actor, env_id, args.seed, args.max_steps)
     with torch.no_grad():
         log_q = density.log_prob(states, actions).reshape(-1)

@@ -23,17 +23,14 @@ import sys
 from pathlib import Path
 
 import torch
-from omegaconf import OmegaConf
 from torchrl.envs.utils import ExplorationType, set_exploration_type
 
 from torchrl_ndi.atomic_io import atomic_write_text
-from torchrl_ndi.data import random_policy_transitions
-from torchrl_ndi.density.serialization import load_density
 from torchrl_ndi.envs import make_env
-from torchrl_ndi.experts import expert_demonstrations
-from torchrl_ndi.training import SACAgent, mi_critic_from_config, ndi_reward_from_config
+from torchrl_ndi.training import SACAgent
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from policy_pose import run_reward  # noqa: E402
 from sac_throughput import report_header  # noqa: E402
 
 
@@ -73,15 +70,10 @@ def main(argv=None) -> None:
     args = p.parse_args(argv)
     torch.set_num_threads(1)
     torch.manual_seed(args.seed)
-    cfg = OmegaConf.to_container(OmegaConf.load(args.run / ".hydra" / "config.yaml"), resolve=True)
-    env_id, gamma = cfg["env"]["name"], float(cfg["sac"]["gamma"])
-    density = load_density(args.run / "density.pt").eval()
-    demos = expert_demonstrations(env_id, seed=cfg["seed"], **cfg["demonstrations"])
-    random_pairs = random_policy_transitions(make_env(env_id), max_steps=args.max_steps, seed=cfg["seed"])
-    reward, _ = ndi_reward_from_config(cfg["reward"], density, mi_critic_from_config(cfg["reward"], demos), demos,
-                                       gamma=gamma, random_transitions=random_pairs, seed=cfg["seed"])
+    run = run_reward(args.run, max_steps=args.max_steps)  # the run's own reward, as examples/ndi_sac.py builds it
+    env_id, gamma, reward = run.env_id, float(run.config["sac"]["gamma"]), run.transform
     env = make_env(env_id, seed=args.seed)
-    agent = SACAgent.from_config(env, cfg["sac"])
+    agent = SACAgent.from_config(env, run.config["sac"])
     checkpoint = torch.load(args.run / "checkpoint.pt", weights_only=False)
     agent.loss.load_state_dict(checkpoint["objects"]["loss"])
     frames = checkpoint["counters"]["frames"]
