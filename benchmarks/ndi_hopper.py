@@ -82,6 +82,11 @@ VARIANTS["off-support-relative+expert-units-mi+lambda-f-0.2"] = [*VARIANTS["off-
 VARIANTS["demos-25+off-support-relative"] = ["demonstrations.num_trajectories=25", *VARIANTS["off-support-relative"]]
 VARIANTS["demos-25+log-standardized+off-support-relative"] = [*VARIANTS["demos-25+off-support-relative"],
                                                                "reward.shape=log_standardized"]
+# the 25-demonstration row with the energy model fitted by denoising score matching at 0.3 expert stds: fitted by
+# sliced score matching to 25 demonstrations, gradient ascent within 1 expert std of the expert's pairs still reached 33
+# spreads above the expert's median (benchmarks/results/ebm_peaks_demos25_seed0.md), and from 70k on 54-75 % of that
+# run's evaluated pairs were above the expert's highest log q (eval/share_above_expert_max.csv)
+VARIANTS["demos-25+dsm-0.3+off-support-relative"] = [*VARIANTS["demos-25+off-support-relative"], "density.dsm_noise=0.3"]
 # plain NDI from one demonstration with the density fitted 20 times longer (16000 updates, 4000 epochs of one
 # 1000-step demonstration, about what the paper's 200 epochs are on 25): the EBM fitted so puts the standing pose
 # 7.6 of the expert's IQRs below its median, and the whole-policy ranking puts the noisy hoppers above standing
