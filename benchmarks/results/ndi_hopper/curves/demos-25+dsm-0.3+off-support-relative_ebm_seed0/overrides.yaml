@@ -1,0 +1,15 @@
+- env.name=Hopper-v5
+- density.model=ebm
+- sac.total_frames=300000
+- seed=0
+- logger.log_dir=/root/runs/ndi_hopper
+- logger.exp_name=demos-25+dsm-0.3+off-support-relative
+- threads=1
+- env.max_episode_steps=1000
+- eval.interval=10000
+- checkpoint.interval=10000
+- progress=false
+- demonstrations.num_trajectories=25
+- reward.absorbing_reward=off_support
+- reward.absorbing_relative=true
+- density.dsm_noise=0.3
