@@ -137,6 +137,11 @@ VARIANTS["off-support-relative+occupancy-entropy"] = [*VARIANTS["off-support-rel
 # soft-floor run fell to about 250 and stayed there
 VARIANTS["fit-16k-updates+log-soft-floor+off-support-relative+occupancy-entropy"] = [
     *VARIANTS["fit-16k-updates+log-soft-floor+off-support-relative"], "reward.occupancy_entropy=1.0"]
+# the denoising row with that entropy term: its seeds stood (seed 0, to 140k), fell after 150-280 steps (seed 2)
+# or hopped only after 400k (seed 1); the denoising fit has no peaks for the term's spread to find, and the term
+# pays for leaving the standing pose
+VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"] = [
+    *VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative"], "reward.occupancy_entropy=1.0"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
 # it the same way, and the pair of rows is the lock-step equivalence check on Hopper
