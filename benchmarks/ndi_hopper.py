@@ -12,8 +12,10 @@ paper's Table 9, and a plot::
     python benchmarks/ndi_hopper.py command --variant expert-replay+off-support-relative+lockstep --seed 0 1 2 \\
         --threads 2 --out /root/runs/ndi_hopper
     python benchmarks/ndi_hopper.py report /root/runs/ndi_hopper --results benchmarks/results/ndi_hopper
+    python benchmarks/ndi_hopper.py pack /root/runs/ndi_hopper     # light copies to commit, session's end
+    python benchmarks/ndi_hopper.py unpack /root/runs/ndi_hopper   # next session: back, then rerun the commands
 
-A run folder is ``OUT/<variant>/<model>_seed<N>`` (the example's own layout under
+A run folder is ``OUT/<variant>/<env>/<model>_seed<N>`` (the example's own layout under
 ``logger.log_dir=OUT logger.exp_name=<variant>``). Runs that stopped early are reported as far
 as they got; the table says so. The table reads the curves already committed under
 ``--results`` too, so runs of earlier sessions stay in it after their folders are gone.
@@ -36,7 +38,10 @@ from sac_throughput import report_header  # noqa: E402
 from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
 from torchrl_ndi.experts import reference_returns  # noqa: E402
 from torchrl_ndi.sweeps.report import read_scalar_csv  # noqa: E402
+from torchrl_ndi.training import checkpoint_frames, pack_run, unpack_run  # noqa: E402
 
+#: Where ``pack`` keeps the runs' light copies (committed; ``unpack`` puts them back).
+LIGHT = ROOT / "benchmarks" / "checkpoints" / "ndi_hopper"
 #: The rows: plain NDI first, then each acceleration on its own.
 VARIANTS: dict[str, list[str]] = {
     "plain": [],
@@ -342,6 +347,33 @@ def report(args: argparse.Namespace) -> None:
     fig.savefig(results / f"{args.env}.png", dpi=100)
 
 
+def pack(args) -> None:
+    """Light copies of the run folders (no replay buffer) under ``--into``, to commit: the runs go on
+    from them next session when the machine's run folders are gone (``unpack``)."""
+    into = Path(args.into)
+    for (variant, model), seeds in sorted(_runs(Path(args.out), args.env).items()):
+        for seed, run in sorted(seeds.items()):
+            if checkpoint_frames(run) is None:
+                continue
+            dest = pack_run(run, into / variant / args.env / run.name)
+            size = sum(f.stat().st_size for f in dest.rglob("*") if f.is_file())
+            print(f"{variant} {model} seed {seed}: checkpoint at {checkpoint_frames(dest)} frames, "
+                  f"{size / 2**20:.1f} MiB in {dest}")
+
+
+def unpack(args) -> None:
+    """The packs under ``--into`` back as run folders under OUT, where a rerun of their command resumes
+    them; a run folder already at or beyond its pack is left alone."""
+    for packed in sorted(Path(args.into).glob(f"*/{args.env}/*_seed*")):
+        target = Path(args.out) / packed.parent.parent.name / args.env / packed.name
+        there = checkpoint_frames(target) if target.exists() else None
+        if there is not None and there >= checkpoint_frames(packed):
+            print(f"{target}: left as it is (checkpoint at {there} frames)")
+            continue
+        unpack_run(packed, target, overwrite=True)
+        print(f"{target}: light checkpoint at {checkpoint_frames(target)} frames")
+
+
 def main(argv=None) -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     sub = p.add_subparsers(dest="what", required=True)
@@ -357,12 +389,18 @@ def main(argv=None) -> None:
     r.add_argument("out")
     r.add_argument("--env", default="Hopper-v5")
     r.add_argument("--results", default=str(ROOT / "benchmarks" / "results" / "ndi_hopper"))
+    for name, helptext in (("pack", "light copies of the run folders (no replay buffer), to commit"),
+                           ("unpack", "the light copies back as run folders, to resume")):
+        k = sub.add_parser(name, help=helptext)
+        k.add_argument("out", help="the runs' folder (logger.log_dir)")
+        k.add_argument("--into", default=str(LIGHT), help=f"the light copies' folder (default {LIGHT.relative_to(ROOT)})")
+        k.add_argument("--env", default="Hopper-v5")
     args = p.parse_args(argv)
     if args.what == "command":
         print(shlex.join(command(args.variant, args.seed, args.out, args.env, args.model, args.frames,
                                   args.threads)))
     else:
-        report(args)
+        {"report": report, "pack": pack, "unpack": unpack}[args.what](args)
 
 
 if __name__ == "__main__":

@@ -132,3 +132,41 @@ def test_tensorboard_logging_works_and_a_resume_logs_no_step_twice(tmp_path):
         if "eval/return" in acc.Tags()["scalars"]:
             steps += [e.step for e in acc.Scalars("eval/return")]
     assert sorted(steps) == [300, 600]
+
+
+def test_a_run_packed_without_its_replay_buffer_resumes_and_refills_it_first(tmp_path):
+    # a long run kept in a repository between sessions: its folder without the replay buffer (issue 15)
+    from torchrl_ndi.training import checkpoint_frames, pack_run, unpack_run
+
+    args = ["seed=8", "eval.interval=300", "checkpoint.interval=300", "logger.exp_name=light", "density.epochs=5",
+            "density.min_updates=0", "sac.init_random_frames=200", "sac.frames_per_batch=50"]
+    _run(tmp_path / "runs", *args, "sac.total_frames=600")
+    run_dir = _run_dir(tmp_path / "runs", 8, "light")
+    full = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+    packed = pack_run(run_dir, tmp_path / "repo" / "light")
+    assert not (packed / "replay_buffer").exists() and not (packed / ".lock").exists()
+    light = torch.load(packed / "checkpoint.pt", weights_only=True)
+    assert "replay_buffer" not in light["objects"] and set(light["objects"]) == set(full["objects"]) - {"replay_buffer"}
+    assert (packed / "density.pt").exists() and (packed / "best_policy.pt").exists()
+    with pytest.raises(FileExistsError, match="already has a checkpoint at 600 frames"):
+        unpack_run(packed, run_dir, overwrite=True)  # never over the run's own progress
+    (tmp_path / "runs").rename(tmp_path / "gone")  # the machine's disk did not last
+    unpack_run(packed, run_dir)
+    assert checkpoint_frames(run_dir) == 600
+    proc = _run(tmp_path / "runs", *args, "sac.total_frames=900")
+    assert "has no ['replay_buffer']: left as they are" in proc.stderr + proc.stdout
+    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+    # the buffer holds only what the restored policy collected after the resume, and the run went on
+    assert ckpt["counters"]["frames"] == 900 and ckpt["objects"]["replay_buffer"]["size"] == 300
+    rows = (run_dir / "logs" / "scalars" / "eval" / "return.csv").read_text().split()
+    assert [int(r.split(",")[0]) for r in rows] == [300, 600, 900]
+    # no update before the refill's 200 frames: the actor's loss is logged again only from 800 frames on
+    steps = [int(float(r.split(",")[0])) for r in
+             (run_dir / "logs" / "scalars" / "train" / "loss_actor.csv").read_text().split()]
+    assert max(s for s in steps if s <= 600) == 600 and min(s for s in steps if s > 600) == 800
+    # and the restored networks trained on from the checkpoint, not from a new start: they moved, but by far less
+    # than the distance to a fresh initialisation (about sqrt(2) times their norm)
+    keys = [k for k, v in full["objects"]["loss"].items() if v.is_floating_point() and v.dim() == 2]
+    before = torch.cat([full["objects"]["loss"][k].flatten() for k in keys])
+    after = torch.cat([ckpt["objects"]["loss"][k].flatten() for k in keys])
+    assert 0 < (after - before).norm() < 0.3 * before.norm()

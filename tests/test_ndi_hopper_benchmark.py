@@ -1,6 +1,7 @@
 """benchmarks/ndi_hopper.py: lock-step twins run all their seeds in one process and are compared with their single runs."""
 from __future__ import annotations
 
+import shutil
 import sys
 from pathlib import Path
 
@@ -59,3 +60,36 @@ def test_report_copies_each_run_and_tabulates_first_crossings_of_0_9(tmp_path):
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[1:4] == ["2", "30000, 20000", "500, 1010"]
     assert cells[5] == "20000, not yet" and cells[6] == "80, 80"  # first crossing; peak Q = -min(actor loss)
+
+
+def test_pack_keeps_each_run_without_its_replay_buffer_and_unpack_never_goes_back(tmp_path, capsys):
+    import torch
+
+    from torchrl_ndi.training import Checkpointer, checkpoint_frames
+
+    row = "off-support-relative"
+    runs, light = tmp_path / "runs", tmp_path / "light"
+    for seed, frames in ((0, 30000), (1, 20000)):
+        run = runs / row / "Hopper-v5" / f"made_seed{seed}"
+        _fake_run(run, {10000: 1000.0})
+        Checkpointer(run / "checkpoint.pt").save({"net": torch.nn.Linear(2, 2), "replay_buffer": torch.nn.Linear(9, 9)},
+                                                 frames=frames)
+        (run / "replay_buffer").mkdir()
+        (run / "replay_buffer" / "block00000_000001.pt").write_bytes(b"x" * 4096)
+    ndi_hopper.main(["pack", str(runs), "--into", str(light)])
+    for seed, frames in ((0, 30000), (1, 20000)):
+        packed = light / row / "Hopper-v5" / f"made_seed{seed}"
+        assert checkpoint_frames(packed) == frames and not (packed / "replay_buffer").exists()
+        assert (packed / "logs" / "scalars" / "eval" / "return.csv").exists()
+    # seed 0's folder went on past its pack and stays; seed 1's is gone and comes back from its pack
+    Checkpointer(runs / row / "Hopper-v5" / "made_seed0" / "checkpoint.pt").save({"net": torch.nn.Linear(2, 2)},
+                                                                                 frames=40000)
+    shutil.rmtree(runs / row / "Hopper-v5" / "made_seed1")
+    capsys.readouterr()
+    ndi_hopper.main(["unpack", str(runs), "--into", str(light)])
+    out = capsys.readouterr().out
+    assert "made_seed0: left as it is (checkpoint at 40000 frames)" in out
+    assert checkpoint_frames(runs / row / "Hopper-v5" / "made_seed0") == 40000
+    restored = runs / row / "Hopper-v5" / "made_seed1"
+    assert checkpoint_frames(restored) == 20000 and (restored / "reward_diagnostic.md").exists()
+    assert "replay_buffer" not in torch.load(restored / "checkpoint.pt", weights_only=True)["objects"]

@@ -235,7 +235,8 @@ class Checkpointer:
         if missing:
             raise KeyError(
                 f"The checkpoint {self.path} has no state for {sorted(missing)}; it was written by "
-                "another kind of run. Use another run folder or delete the checkpoint."
+                "another kind of run, or it is a light copy written without them (Checkpointer.copy_without, "
+                "pack_run), which this script cannot resume. Use another run folder or delete the checkpoint."
             )
         for name, obj in objects.items():
             # an optimiser keeps the learning rates it was built with (its load_state_dict would

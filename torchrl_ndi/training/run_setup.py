@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Collection
 from pathlib import Path
 
 import torch
@@ -20,15 +21,18 @@ __all__ = ["resume_frames", "resume_lockstep_frames", "make_run_logger", "make_c
 log = logging.getLogger(__name__)
 
 
-def resume_frames(checkpointer: Checkpointer, stateful: dict, *, resume: bool, env: EnvBase, seed: int) -> int:
+def resume_frames(checkpointer: Checkpointer, stateful: dict, *, resume: bool, env: EnvBase, seed: int,
+                  optional: Collection[str] = ()) -> int:
     """Restores ``stateful`` from the checkpoint when asked and present; returns the frames done.
 
     A resumed run reseeds its training env with ``seed + frames`` (Gymnasium's RNG state is
-    not saved), so it is repeatable but not bitwise equal to an uninterrupted run.
+    not saved), so it is repeatable but not bitwise equal to an uninterrupted run. Names in
+    ``optional`` may be missing from the checkpoint and keep their state: a light checkpoint
+    (:func:`~torchrl_ndi.training.pack_run`) has no ``"replay_buffer"``, which the caller then refills.
     """
     if not (resume and checkpointer.exists()):
         return 0
-    frames = int(checkpointer.restore(stateful)["frames"])
+    frames = int(checkpointer.restore(stateful, optional=frozenset(optional))["frames"])
     env.set_seed(int(seed) + frames)
     log.info("resumed from %s at %d frames", checkpointer.path, frames)
     return frames

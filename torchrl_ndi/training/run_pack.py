@@ -1,0 +1,167 @@
+"""A light copy of a run folder, small enough to keep in a repository, and its way back.
+
+A long run spans several sessions on machines whose disks do not last (issue 15: a session found
+its run folders gone, and with them a 620k-step run). The run folder's replay buffer is what makes
+it heavy (tens of MB to GB); everything else, the networks, optimisers, density, best policy and
+logs, is a few MB. :func:`pack_run` writes that rest, with the checkpoint's light copy
+(:meth:`~torchrl_ndi.training.Checkpointer.copy_without` the replay buffer), and
+:func:`unpack_run` puts it back where a training script resumes from it. A script that accepts a
+light checkpoint (``examples/ndi_sac.py``) refills the buffer with the restored policy before its
+updates go on, so the resumed run is repeatable but not the one an uninterrupted run would be.
+"""
+from __future__ import annotations
+
+import json
+import logging
+import os
+import shutil
+import tempfile
+from collections.abc import Iterable
+from pathlib import Path
+
+import torch
+
+from torchrl_ndi.atomic_io import atomic_write_text
+from torchrl_ndi.training.checkpoint import Checkpointer
+
+__all__ = ["pack_run", "unpack_run", "checkpoint_frames", "PACK_FILE", "PACK_EXCLUDE", "LIGHT_OMITS"]
+
+log = logging.getLogger(__name__)
+
+#: What a pack leaves out of the run folder besides the full checkpoint: the replay buffer's block
+#: files and the writer's lock.
+PACK_EXCLUDE: tuple[str, ...] = ("replay_buffer", ".lock")
+#: The checkpoint objects a light copy is written without.
+LIGHT_OMITS: frozenset[str] = frozenset({"replay_buffer"})
+#: The file that marks a packed folder, with the frames of its checkpoint and where it came from.
+PACK_FILE = "packed.json"
+CHECKPOINT = "checkpoint.pt"
+
+
+def checkpoint_frames(run_dir: str | os.PathLike) -> int | None:
+    """The env frames of the run folder's checkpoint, or ``None`` when it has none."""
+    path = Path(run_dir) / CHECKPOINT
+    if not path.is_file():
+        return None
+    payload = torch.load(path, map_location="cpu", weights_only=True)
+    return int(payload["counters"]["frames"])
+
+
+def _copy_tree(src: Path, dst: Path, exclude: Iterable[str]) -> None:
+    skip = set(exclude) | {CHECKPOINT}
+    for item in sorted(src.iterdir()):
+        if item.name in skip:
+            continue
+        if item.is_dir():
+            shutil.copytree(item, dst / item.name, ignore=shutil.ignore_patterns(".lock"))
+        else:
+            shutil.copy2(item, dst / item.name)
+
+
+def _replace_dir(tmp: Path, dest: Path) -> None:
+    """Moves ``tmp`` to ``dest``, replacing an older ``dest`` without a moment with neither."""
+    old = dest.with_name(dest.name + ".old")
+    if old.exists():
+        shutil.rmtree(old)
+    if dest.exists():
+        dest.rename(old)
+    tmp.rename(dest)
+    if old.exists():
+        shutil.rmtree(old)
+
+
+def pack_run(run_dir: str | os.PathLike, dest: str | os.PathLike, *,
+             exclude: Iterable[str] = PACK_EXCLUDE) -> Path:
+    """Writes a light copy of a run folder to ``dest`` (replaced whole if it exists); returns ``dest``.
+
+    The copy holds every file of the run folder except those named in ``exclude`` (the replay
+    buffer's blocks and the lock), with its checkpoint written without the replay buffer, and a
+    ``packed.json`` naming the checkpoint's frames and the source folder. A run keeps writing its
+    folder while it is packed: pack it between two checkpoints, or copy the checkpoint first.
+
+    Args:
+        run_dir: a run folder with a ``checkpoint.pt``.
+        dest: the light copy's folder.
+
+    Keyword Args:
+        exclude: names of files or folders in ``run_dir`` left out.
+
+    Raises:
+        FileNotFoundError: ``run_dir`` has no checkpoint.
+
+    Examples:
+        >>> import tempfile, torch
+        >>> from pathlib import Path
+        >>> from torchrl_ndi.training import Checkpointer, pack_run, unpack_run, checkpoint_frames
+        >>> run = Path(tempfile.mkdtemp())
+        >>> net, big = torch.nn.Linear(2, 2), torch.nn.Linear(300, 300)  # big: the "replay buffer"
+        >>> _ = Checkpointer(run / "checkpoint.pt").save({"net": net, "replay_buffer": big}, frames=5000)
+        >>> _ = (run / "density.pt").write_bytes(b"fit")
+        >>> packed = pack_run(run, Path(tempfile.mkdtemp()) / "pack")
+        >>> sorted(p.name for p in packed.iterdir())
+        ['checkpoint.pt', 'density.pt', 'packed.json']
+        >>> back = unpack_run(packed, Path(tempfile.mkdtemp()) / "run")
+        >>> checkpoint_frames(back), sorted(torch.load(back / "checkpoint.pt")["objects"])
+        (5000, ['net'])
+    """
+    src, dest = Path(run_dir), Path(dest)
+    frames = checkpoint_frames(src)
+    if frames is None:
+        raise FileNotFoundError(f"{src} has no {CHECKPOINT} to pack: pack a run folder after its first checkpoint.")
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
+    try:
+        _copy_tree(src, tmp, exclude)
+        Checkpointer(src / CHECKPOINT).copy_without(tmp / CHECKPOINT, LIGHT_OMITS)
+        atomic_write_text(json.dumps({"frames": frames, "source": str(src.resolve()),
+                                      "omitted": sorted(LIGHT_OMITS)}, indent=1) + "\n", tmp / PACK_FILE)
+        _replace_dir(tmp, dest)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    log.info("packed %s (checkpoint at %d frames) into %s", src, frames, dest)
+    return dest
+
+
+def unpack_run(packed_dir: str | os.PathLike, run_dir: str | os.PathLike, *, overwrite: bool = False) -> Path:
+    """Puts a light copy written by :func:`pack_run` back as a run folder; returns ``run_dir``.
+
+    The run then resumes from the light checkpoint when its script accepts one. An existing
+    ``run_dir`` is replaced only with ``overwrite=True``, and never when its own checkpoint is at
+    least as far as the pack's (that would throw away steps the pack does not have).
+
+    Args:
+        packed_dir: a folder written by :func:`pack_run`.
+        run_dir: where the run folder goes.
+
+    Keyword Args:
+        overwrite: replace an existing ``run_dir`` whose checkpoint is behind the pack's (or absent).
+
+    Raises:
+        FileNotFoundError: ``packed_dir`` is not a pack (no ``packed.json`` or checkpoint).
+        FileExistsError: ``run_dir`` exists, and ``overwrite`` is off or its checkpoint is not behind.
+    """
+    packed, target = Path(packed_dir), Path(run_dir)
+    if not (packed / PACK_FILE).is_file() or not (packed / CHECKPOINT).is_file():
+        raise FileNotFoundError(f"{packed} is not a packed run folder (no {PACK_FILE} or {CHECKPOINT}); "
+                                "write one with pack_run.")
+    frames = int(json.loads((packed / PACK_FILE).read_text())["frames"])
+    if target.exists():
+        there = checkpoint_frames(target)
+        if there is not None and there >= frames:
+            raise FileExistsError(f"{target} already has a checkpoint at {there} frames, the pack's is at {frames}: "
+                                  "resume that folder instead, or move it away first.")
+        if not overwrite:
+            raise FileExistsError(f"{target} exists (checkpoint at {there} frames, the pack's at {frames}); pass "
+                                  "overwrite=True to replace it with the pack.")
+    target.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
+    try:
+        _copy_tree(packed, tmp, (PACK_FILE,))
+        shutil.copy2(packed / CHECKPOINT, tmp / CHECKPOINT)
+        _replace_dir(tmp, target)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    log.info("unpacked %s (light checkpoint at %d frames) into %s", packed, frames, target)
+    return target
