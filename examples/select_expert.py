@@ -19,12 +19,12 @@ from pathlib import Path
 
 import hydra
 import torch
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from torchrl_ndi.agents import make_sac_actor
 from torchrl_ndi.atomic_io import atomic_torch_save, atomic_write_text
 from torchrl_ndi.envs import make_env
-from torchrl_ndi.training import score_policies
+from torchrl_ndi.training import load_run_config, score_policies
 
 log = logging.getLogger("select_expert")
 
@@ -32,14 +32,14 @@ log = logging.getLogger("select_expert")
 @hydra.main(config_path="config", config_name="select_expert", version_base="1.3")
 def main(cfg: DictConfig) -> None:
     run_dir = Path(cfg.run_dir)
-    train_cfg = OmegaConf.load(run_dir / ".hydra" / "config.yaml")
+    train_cfg = load_run_config(run_dir)  # the training run's config; a folder without one is named in the error
     if cfg.threads:
         torch.set_num_threads(cfg.threads)
 
     # ---- Score every kept policy from min_frames on, all on the same held-out episodes --------
-    env = make_env(train_cfg.env.name)
+    env = make_env(train_cfg["env"]["name"])
     actor = make_sac_actor(env.observation_spec["observation"], env.action_spec,
-                           hidden_sizes=tuple(train_cfg.sac.hidden_sizes))
+                           hidden_sizes=tuple(train_cfg["sac"]["hidden_sizes"]))
     scores = score_policies(env, actor, sorted(run_dir.glob(cfg.candidates)), seed=cfg.seed, episodes=cfg.episodes,
                             max_steps=cfg.max_steps, min_frames=cfg.min_frames)
     for s in scores:
