@@ -353,7 +353,8 @@ def pack(args) -> None:
     into = Path(args.into)
     for (variant, model), seeds in sorted(_runs(Path(args.out), args.env).items()):
         for seed, run in sorted(seeds.items()):
-            if checkpoint_frames(run) is None:
+            if checkpoint_frames(run) is None:  # a lock-step seed's folder: its group's folder holds the checkpoint
+                print(f"{variant} {model} seed {seed}: no checkpoint in {run}, not packed")
                 continue
             dest = pack_run(run, into / variant / args.env / run.name)
             size = sum(f.stat().st_size for f in dest.rglob("*") if f.is_file())
