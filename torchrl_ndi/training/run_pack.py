@@ -16,7 +16,7 @@ import logging
 import os
 import shutil
 import tempfile
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import torch
@@ -58,16 +58,24 @@ def _copy_tree(src: Path, dst: Path, exclude: Iterable[str]) -> None:
             shutil.copy2(item, dst / item.name)
 
 
-def _replace_dir(tmp: Path, dest: Path) -> None:
-    """Moves ``tmp`` to ``dest``, replacing an older ``dest`` without a moment with neither."""
-    old = dest.with_name(dest.name + ".old")
-    if old.exists():
-        shutil.rmtree(old)
-    if dest.exists():
-        dest.rename(old)
-    tmp.rename(dest)
-    if old.exists():
-        shutil.rmtree(old)
+def _write_dir(dest: Path, fill: Callable[[Path], None]) -> None:
+    """Fills a new folder beside ``dest`` with ``fill``, then moves it to ``dest``, replacing an older
+    ``dest`` without a moment with neither; a failed fill leaves ``dest`` as it was."""
+    dest.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
+    try:
+        fill(tmp)
+        old = dest.with_name(dest.name + ".old")
+        if old.exists():
+            shutil.rmtree(old)
+        if dest.exists():
+            dest.rename(old)
+        tmp.rename(dest)
+        if old.exists():
+            shutil.rmtree(old)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
 
 
 def pack_run(run_dir: str | os.PathLike, dest: str | os.PathLike, *,
@@ -108,17 +116,14 @@ def pack_run(run_dir: str | os.PathLike, dest: str | os.PathLike, *,
     frames = checkpoint_frames(src)
     if frames is None:
         raise FileNotFoundError(f"{src} has no {CHECKPOINT} to pack: pack a run folder after its first checkpoint.")
-    dest.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{dest.name}.", dir=dest.parent))
-    try:
+
+    def fill(tmp: Path) -> None:
         _copy_tree(src, tmp, exclude)
         Checkpointer(src / CHECKPOINT).copy_without(tmp / CHECKPOINT, LIGHT_OMITS)
         atomic_write_text(json.dumps({"frames": frames, "source": str(src.resolve()),
                                       "omitted": sorted(LIGHT_OMITS)}, indent=1) + "\n", tmp / PACK_FILE)
-        _replace_dir(tmp, dest)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+
+    _write_dir(dest, fill)
     log.info("packed %s (checkpoint at %d frames) into %s", src, frames, dest)
     return dest
 
@@ -154,14 +159,11 @@ def unpack_run(packed_dir: str | os.PathLike, run_dir: str | os.PathLike, *, ove
         if not overwrite:
             raise FileExistsError(f"{target} exists (checkpoint at {there} frames, the pack's at {frames}); pass "
                                   "overwrite=True to replace it with the pack.")
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", dir=target.parent))
-    try:
+
+    def fill(tmp: Path) -> None:
         _copy_tree(packed, tmp, (PACK_FILE,))
         shutil.copy2(packed / CHECKPOINT, tmp / CHECKPOINT)
-        _replace_dir(tmp, target)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
+
+    _write_dir(target, fill)
     log.info("unpacked %s (light checkpoint at %d frames) into %s", packed, frames, target)
     return target
