@@ -84,8 +84,8 @@ def pack_run(run_dir: str | os.PathLike, dest: str | os.PathLike, *,
 
     The copy holds every file of the run folder except those named in ``exclude`` (the replay
     buffer's blocks and the lock), with its checkpoint written without the replay buffer, and a
-    ``packed.json`` naming the checkpoint's frames and the source folder. A run keeps writing its
-    folder while it is packed: pack it between two checkpoints, or copy the checkpoint first.
+    ``packed.json`` naming the checkpoint's frames and the source folder. Pack a stopped run: a
+    running one may be writing a log line or its next checkpoint while the copy is made.
 
     Args:
         run_dir: a run folder with a ``checkpoint.pt``.
