@@ -367,11 +367,11 @@ def unpack(args) -> None:
     them; a run folder already at or beyond its pack is left alone."""
     for packed in sorted(Path(args.into).glob(f"*/{args.env}/*_seed*")):
         target = Path(args.out) / packed.parent.parent.name / args.env / packed.name
-        there = checkpoint_frames(target) if target.exists() else None
-        if there is not None and there >= checkpoint_frames(packed):
-            print(f"{target}: left as it is (checkpoint at {there} frames)")
+        try:
+            unpack_run(packed, target, overwrite=True)
+        except FileExistsError:  # unpack_run never replaces a folder at or beyond its pack
+            print(f"{target}: left as it is (checkpoint at {checkpoint_frames(target)} frames)")
             continue
-        unpack_run(packed, target, overwrite=True)
         print(f"{target}: light checkpoint at {checkpoint_frames(target)} frames")
 
 
