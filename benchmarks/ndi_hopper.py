@@ -149,8 +149,8 @@ VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+oc
     *VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative"], "reward.occupancy_entropy=1.0"]
 # MADE's twin of that row: MADE at its default fit (its maximum-likelihood log q has no peaks to find, as the
 # denoising fit's has none) with the capped soft floor and the entropy term; with the robust shape the term's MADE
-# row stood to 280k, and with the capped soft floor alone MADE stood from 60k to 210k, while the EBM row with both
-# left standing in seeds 0 and 1 (moving forward from 80k and 30k)
+# row stood to 280k, and with the capped soft floor alone MADE stood from 60k to 220k, while the EBM row with both
+# left standing in seeds 0 and 1 (seed 0 moving forward from 80k, seed 1 at 1979 over a whole episode at 180k)
 VARIANTS["log-soft-floor+ceiling+off-support-relative+occupancy-entropy"] = [
     *VARIANTS["log-soft-floor+ceiling+off-support-relative"], "reward.occupancy_entropy=1.0"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
