@@ -153,6 +153,14 @@ VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+oc
 # left standing in seeds 0 and 1 (seed 0 moving forward from 80k, seed 1 at 1979 over a whole episode at 180k)
 VARIANTS["log-soft-floor+ceiling+off-support-relative+occupancy-entropy"] = [
     *VARIANTS["log-soft-floor+ceiling+off-support-relative"], "reward.occupancy_entropy=1.0"]
+# MADE's twin row without each demonstration's first 50 steps (demonstrations.skip_first_steps=50): every MADE row
+# stood in the expert's start pose, which MADE rates at the expert's lower quartile (z -1.05 for the twin's own late
+# training states, -0.61 for the moving states of EBM seed 2 of the row above; the EBM's fit: -4.97 and -1.74); fitted
+# without the 50 steps leaving the reset state, MADE puts the standing controller at -9.9 IQRs, below every noisy
+# hopper (-2.1 to -5.8), and every shape ranks all five above standing
+# (benchmarks/results/reward_policy_ranking/Hopper-v5_made_skip50_entropy.md)
+VARIANTS["skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"] = [
+    *VARIANTS["log-soft-floor+ceiling+off-support-relative+occupancy-entropy"], "demonstrations.skip_first_steps=50"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
 # it the same way, and the pair of rows is the lock-step equivalence check on Hopper

@@ -30,6 +30,7 @@ Usage::
     python benchmarks/reward_policy_ranking.py --lambda-f 0.005 0.1 1 --out benchmarks/results/reward_policy_ranking
     python benchmarks/reward_policy_ranking.py --demos 25 --out benchmarks/results/reward_policy_ranking
     python benchmarks/reward_policy_ranking.py --occupancy-entropy 0.5 1 --out benchmarks/results/reward_policy_ranking
+    python benchmarks/reward_policy_ranking.py --skip-first-steps 50 --occupancy-entropy 1 --out benchmarks/results/reward_policy_ranking
     python benchmarks/reward_policy_ranking.py --model ebm --epochs 4000 --seed 1 --out benchmarks/results/reward_policy_ranking
     python benchmarks/reward_policy_ranking.py --model ebm --epochs 4000 --dsm-noise 0.3 --out benchmarks/results/reward_policy_ranking
 
@@ -128,12 +129,13 @@ def rollouts(env_id: str, episodes: int, seed: int, max_steps: int = 1000) -> li
 
 
 def fit(env_id: str, model: str, seed: int, smoothing: float = 0.0, copies: int = 10, epochs: int = 200,
-        num_demos: int = 1, dsm_noise: float | None = None):
+        num_demos: int = 1, dsm_noise: float | None = None, skip_first_steps: int = 0):
     """The density of ``num_demos`` demonstrations (the paper's Tables 2 and 8: 1; Tables 5, 7 and 9:
     25); ``smoothing > 0`` fits it to ``copies`` noisy copies of the pairs (noise in expert stds,
     :func:`~torchrl_ndi.data.perturb_pairs`): a kernel-smoothed density; ``dsm_noise`` fits the EBM by
-    denoising score matching at that noise (expert stds; ``density.dsm_noise`` of the examples)."""
-    demos = expert_demonstrations(env_id, num_trajectories=num_demos, seed=seed)
+    denoising score matching at that noise (expert stds; ``density.dsm_noise`` of the examples);
+    ``skip_first_steps`` drops each demonstration's first steps (``demonstrations.skip_first_steps``)."""
+    demos = expert_demonstrations(env_id, num_trajectories=num_demos, seed=seed, skip_first_steps=skip_first_steps)
     obs_dim, act_dim = demos["observation"].shape[-1], demos["action"].shape[-1]
     train = demos.select("observation", "action")
     if smoothing > 0:
@@ -299,6 +301,8 @@ def main(argv=None) -> None:
                    help="demonstrations the density is fitted to (the paper's Table 9 and Table 7: 25)")
     p.add_argument("--dsm-noise", type=float, default=None,
                    help="EBM only: fit by denoising score matching at this noise, in expert stds (default: sliced)")
+    p.add_argument("--skip-first-steps", type=int, default=0,
+                   help="drop each demonstration's first steps (its way out of the reset state) before the fit")
     p.add_argument("--smoothing", type=float, default=0.0,
                    help="fit the density to noisy copies of the pairs (noise in expert stds); 0 = the pairs")
     p.add_argument("--lambda-f", type=float, nargs="*", default=[],
@@ -316,7 +320,8 @@ def main(argv=None) -> None:
     logging.basicConfig(level=logging.INFO, format="%(message)s")
     torch.set_num_threads(1)
     density, demos, fit_result = fit(args.env, args.model, args.seed, args.smoothing, epochs=args.epochs,
-                                      num_demos=args.demos, dsm_noise=args.dsm_noise)
+                                      num_demos=args.demos, dsm_noise=args.dsm_noise,
+                                      skip_first_steps=args.skip_first_steps)
     eps = rollouts(args.env, args.episodes, 1000 + args.seed)
     random_transitions = random_policy_transitions(make_env(args.env), seed=args.seed)
     rows = {}
@@ -355,6 +360,7 @@ def main(argv=None) -> None:
              + (f", fitted to 10 copies with noise {args.smoothing} expert std" if args.smoothing else "")
              + (f", denoising score matching at {args.dsm_noise:g} expert std" if args.dsm_noise else "")
              + (f", {args.epochs} epochs" if args.epochs != 200 else "")
+             + (f", without each demonstration's first {args.skip_first_steps} steps" if args.skip_first_steps else "")
              + _fit_summary(fit_result)
              + f"), {args.episodes} episodes per policy, gamma {args.gamma}. Value: discounted imitation return "
              "from the start state, the fall's absorbing tail included (`log/masked`: the paper's literal "
@@ -387,6 +393,7 @@ def main(argv=None) -> None:
             + (f"_smoothing{args.smoothing}" if args.smoothing else "")
             + (f"_dsm{args.dsm_noise:g}" if args.dsm_noise else "")
             + (f"_epochs{args.epochs}" if args.epochs != 200 else "")
+            + (f"_skip{args.skip_first_steps}" if args.skip_first_steps else "")
             + (f"_seed{args.seed}" if args.seed else "")
             + ("_saelbo" if args.lambda_f else "")
             + ("_entropy" if args.occupancy_entropy else "")

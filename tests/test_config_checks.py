@@ -67,7 +67,10 @@ def test_env_preset_names_a_task_with_a_shipped_expert():
 
 def test_demonstration_sources_compose():
     default = _compose("ndi_sac")["demonstrations"]
-    assert default == {"source": "auto", "path": None, "dataset_id": None, "reader": "auto", "num_trajectories": 1}
+    assert default == {"source": "auto", "path": None, "dataset_id": None, "reader": "auto", "num_trajectories": 1,
+                       "skip_first_steps": None}
+    with pytest.raises(ConfigError, match="demonstrations.skip_first_steps=-1: must be an integer >= 0"):
+        check_config(_compose("ndi_sac", ["demonstrations.skip_first_steps=-1"]))
     minari = _compose("gail_sac", ["demonstrations=minari", "demonstrations.dataset_id=mujoco/hopper/expert-v0"])
     assert minari["demonstrations"]["source"] == "minari"
     check_config(minari)

@@ -3,6 +3,7 @@ import torch
 from tensordict import TensorDict
 
 from torchrl_ndi.data import (
+    drop_first_steps,
     load_demonstrations,
     save_demonstrations,
     select_trajectories,
@@ -28,6 +29,19 @@ def test_pool_shapes_and_dtypes(pool):
     assert pool.shape[0] == 25 * 50  # PointReach's expert never falls: full 50-step episodes
 
 
+def test_the_built_in_pool_does_not_depend_on_the_callers_generator():
+    torch.manual_seed(1)
+    a = expert_demonstrations(POINT_REACH_ID, num_trajectories=3, seed=0)
+    after_a = torch.rand(1)
+    torch.manual_seed(1)
+    torch.rand(7)  # another generator state
+    b = expert_demonstrations(POINT_REACH_ID, num_trajectories=3, seed=0)
+    assert torch.equal(a["observation"], b["observation"]) and torch.equal(a["action"], b["action"])
+    torch.manual_seed(1)
+    expert_demonstrations(POINT_REACH_ID, num_trajectories=3, seed=0)
+    assert torch.equal(torch.rand(1), after_a)  # the caller's generator is left as it was
+
+
 def test_subsampling_by_seed_is_repeatable(pool):
     a = select_trajectories(pool, 4, seed=7)
     b = select_trajectories(pool, 4, seed=7)
@@ -37,6 +51,28 @@ def test_subsampling_by_seed_is_repeatable(pool):
     assert torch.unique(a["trajectory"]).numel() == 4
     with pytest.raises(ValueError, match="between 1 and 25"):
         select_trajectories(pool, 26, seed=0)
+
+
+def test_drop_first_steps_drops_each_trajectorys_start_and_only_it(pool):
+    # interleave two trajectories' rows, so the drop cannot rely on contiguous blocks
+    a = select_trajectories(pool, 2, seed=3)
+    ids = torch.unique(a["trajectory"])
+    first, second = a[a["trajectory"] == ids[0]], a[a["trajectory"] == ids[1]]
+    mixed = torch.stack([first, second], dim=1).reshape(-1)
+    kept = drop_first_steps(mixed, 10)
+    assert kept.shape[0] == 2 * (50 - 10)
+    for tid, traj in ((ids[0], first), (ids[1], second)):
+        assert torch.equal(kept[kept["trajectory"] == tid]["observation"], traj["observation"][10:])
+    assert drop_first_steps(a, 0) is a
+    via_source = expert_demonstrations(POINT_REACH_ID, num_trajectories=2, seed=3, skip_first_steps=10)
+    recorded = expert_demonstrations(POINT_REACH_ID, num_trajectories=2, seed=3)
+    assert torch.equal(via_source["observation"], drop_first_steps(recorded, 10)["observation"])
+    with pytest.raises(ValueError, match="leave nothing of trajectories"):
+        drop_first_steps(a, 50)
+    with pytest.raises(ValueError, match="int >= 0"):
+        drop_first_steps(a, -1)
+    with pytest.raises(KeyError, match="trajectory"):
+        drop_first_steps(a.exclude("trajectory"), 1)
 
 
 def test_save_load_round_trip_and_corruption(tmp_path, pool):

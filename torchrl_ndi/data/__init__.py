@@ -2,6 +2,7 @@
 from torchrl_ndi.data.collection import collect_demonstrations
 from torchrl_ndi.data.demonstrations import (
     TRAJECTORY_KEY,
+    drop_first_steps,
     load_demonstrations,
     save_demonstrations,
     select_trajectories,
@@ -29,6 +30,7 @@ __all__ = [
     "make_lockstep_replay_buffer",
     "MinariReader",
     "collect_demonstrations",
+    "drop_first_steps",
     "load_demonstrations",
     "load_minari_demonstrations",
     "minari_datasets_root",

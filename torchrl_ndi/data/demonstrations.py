@@ -27,6 +27,7 @@ from torchrl_ndi.atomic_io import atomic_torch_save
 __all__ = [
     "validate_transitions",
     "select_trajectories",
+    "drop_first_steps",
     "save_demonstrations",
     "load_demonstrations",
     "TRAJECTORY_KEY",
@@ -124,6 +125,52 @@ def select_trajectories(data: TensorDictBase, num_trajectories: int, *, seed: in
     generator = torch.Generator().manual_seed(int(seed))
     chosen = unique[torch.randperm(unique.numel(), generator=generator)[:num_trajectories]]
     return data[torch.isin(ids, chosen)]
+
+
+def drop_first_steps(data: TensorDictBase, num_steps: int) -> TensorDictBase:
+    """Returns the transitions without the first ``num_steps`` of each demonstration.
+
+    A demonstration's first steps leave the env's reset state, which every episode starts from: with one
+    demonstration they are a few dozen pairs near a pose from which a policy can choose to stay still.
+    A density fitted to them rates such a pose as the expert's own lower quartile, where a policy that
+    never moves collects it at every step (issue 15's standing Hopper under MADE,
+    ``benchmarks/results/standing_trap.md``). The rows of each trajectory must be stored in time order,
+    as :func:`~torchrl_ndi.data.collect_demonstrations` and the shipped experts store them.
+
+    Args:
+        data: flat demonstrations with a ``"trajectory"`` entry.
+        num_steps: transitions dropped from the start of every trajectory; ``0`` keeps them all.
+
+    Raises:
+        ValueError: ``num_steps`` is negative, or as long as a trajectory (nothing of it would be left).
+
+    Examples:
+        >>> import torch
+        >>> from tensordict import TensorDict
+        >>> from torchrl_ndi.data import drop_first_steps
+        >>> demos = TensorDict(observation=torch.arange(6.0)[:, None],
+        ...                    trajectory=torch.tensor([0, 0, 0, 1, 1, 1]), batch_size=[6])
+        >>> drop_first_steps(demos, 2)["observation"].squeeze(-1).tolist()
+        [2.0, 5.0]
+    """
+    if isinstance(num_steps, bool) or not isinstance(num_steps, int) or num_steps < 0:
+        raise ValueError(f"num_steps must be an int >= 0, got {num_steps!r}.")
+    ids = _trajectory_ids(data)
+    if num_steps == 0:
+        return data
+    unique, counts = torch.unique(ids, return_counts=True)
+    if int(counts.min()) <= num_steps:
+        short = unique[counts <= num_steps][:5].tolist()
+        raise ValueError(
+            f"Dropping the first {num_steps} steps would leave nothing of trajectories {short} (the shortest holds "
+            f"{int(counts.min())} transitions); drop fewer steps (demonstrations.skip_first_steps)."
+        )
+    order = torch.sort(ids, stable=True).indices
+    sorted_ids = ids[order]
+    group_start = torch.searchsorted(sorted_ids, sorted_ids, side="left")
+    step = torch.empty_like(ids)
+    step[order] = torch.arange(ids.numel(), device=ids.device) - group_start
+    return data[step >= num_steps]
 
 
 def tensors_sha256(tensors: dict[str, torch.Tensor]) -> str:

@@ -3,11 +3,12 @@ from __future__ import annotations
 
 import os
 
+import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType
 
 from torchrl_ndi.data.collection import collect_demonstrations
-from torchrl_ndi.data.demonstrations import load_demonstrations, select_trajectories
+from torchrl_ndi.data.demonstrations import drop_first_steps, load_demonstrations, select_trajectories
 from torchrl_ndi.data.minari_format import load_minari_demonstrations
 from torchrl_ndi.envs.factory import make_env
 from torchrl_ndi.envs.point_reach import POINT_REACH_ID, make_point_reach_expert
@@ -33,6 +34,7 @@ def expert_demonstrations(
     dataset_id: str | None = None,
     reader: str = "auto",
     pool_size: int = 25,
+    skip_first_steps: int | None = None,
 ) -> TensorDict:
     """Returns ``num_trajectories`` expert demonstrations for ``env_id``, sub-sampled by ``seed``.
 
@@ -50,6 +52,9 @@ def expert_demonstrations(
       ``path`` is, else ``"expert"``.
 
     A file or dataset that records the env it was made on must have been made on ``env_id``.
+    ``skip_first_steps`` drops each chosen trajectory's first steps
+    (:func:`~torchrl_ndi.data.drop_first_steps`); ``None`` or ``0`` (default) keeps the demonstrations
+    as recorded, the paper's protocol.
 
     Raises:
         ValueError: an unknown source, a missing ``path`` or ``dataset_id``, data of another
@@ -63,6 +68,13 @@ def expert_demonstrations(
     """
     if source not in DEMONSTRATION_SOURCES:
         raise ValueError(f"source must be one of {DEMONSTRATION_SOURCES}, got {source!r}.")
+    data = _chosen_demonstrations(env_id, num_trajectories=num_trajectories, seed=seed, source=source, path=path,
+                                  dataset_id=dataset_id, reader=reader, pool_size=pool_size)
+    return drop_first_steps(data, skip_first_steps or 0)
+
+
+def _chosen_demonstrations(env_id: str, *, num_trajectories: int, seed: int, source: str, path, dataset_id,
+                           reader: str, pool_size: int) -> TensorDict:
     if source == "auto":
         source = "minari" if dataset_id is not None else "file" if path is not None else "expert"
     if source == "file":
@@ -81,14 +93,18 @@ def expert_demonstrations(
         return load_shipped_demonstrations(env_id, num_trajectories=num_trajectories, seed=seed)
     elif env_id == POINT_REACH_ID:
         env = make_env(env_id)
-        data = collect_demonstrations(
-            env,
-            make_point_reach_expert(),
-            num_trajectories=pool_size,
-            max_steps=50,
-            seed=BUILT_IN_EXPERT_SEED,
-            exploration_type=ExplorationType.RANDOM,
-        )
+        # the expert's action noise is drawn from torch's generator: fork it and seed it, so that the pool is
+        # the same in every run and test, whatever the caller's generator state, and the caller's is left as it was
+        with torch.random.fork_rng(devices=[]):
+            torch.manual_seed(BUILT_IN_EXPERT_SEED)
+            data = collect_demonstrations(
+                env,
+                make_point_reach_expert(),
+                num_trajectories=pool_size,
+                max_steps=50,
+                seed=BUILT_IN_EXPERT_SEED,
+                exploration_type=ExplorationType.RANDOM,
+            )
     else:
         raise ValueError(
             f"There are no built-in demonstrations for {env_id!r}; pass the path of a file written "

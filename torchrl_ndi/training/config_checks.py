@@ -80,7 +80,7 @@ CONFIG_RULES: tuple[tuple[str, Callable[[Any], bool], str], ...] = (
      r"|max_steps|num_trajectories|epochs|num_components|patience|embedding_dim|saturation_window|update_every"
      r"|max_demo_attempts)$", _positive_int, "an integer > 0"),
     (r"(^|\.)(init_random_frames|start_updates_frames|min_frames|[a-z_]*seed|threads|finalists"
-     r"|[a-z_]+_absorbing_transitions|min_updates)$", _non_negative_int, "an integer >= 0"),
+     r"|[a-z_]+_absorbing_transitions|min_updates|skip_first_steps)$", _non_negative_int, "an integer >= 0"),
     (r"(^|\.)(lr|[a-z_]+_lr)$", _positive, "a number > 0"),
     (r"(^|\.)(utd_ratio|bandwidth|sigma|fixed_alpha|spread_noise|dsm_noise)$", _positive, "a number > 0"),
     (r"(^|\.)(lambda_f|occupancy_entropy|floor_margin|gradient_penalty|replay_regularization|orthogonal_regularization"

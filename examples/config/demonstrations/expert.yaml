@@ -8,3 +8,4 @@ path: null
 dataset_id: null
 reader: auto
 num_trajectories: 1     # the paper uses 1, 4, 10, 25; sub-sampled by `seed`
+skip_first_steps: null  # drop each demonstration's first steps (leaving the reset state); null: keep all (the paper)

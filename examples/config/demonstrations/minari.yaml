@@ -7,3 +7,4 @@ path: null              # the folder holding Minari datasets; null = $MINARI_DAT
 dataset_id: ???         # e.g. mujoco/hopper/expert-v0
 reader: auto            # auto | torchrl (TorchRL's MinariExperienceReplay) | minari (Minari's own API)
 num_trajectories: 1     # the paper uses 1, 4, 10, 25; sub-sampled by `seed`
+skip_first_steps: null  # drop each demonstration's first steps (leaving the reset state); null: keep all (the paper)
