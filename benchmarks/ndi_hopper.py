@@ -154,9 +154,10 @@ VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+oc
 VARIANTS["log-soft-floor+ceiling+off-support-relative+occupancy-entropy"] = [
     *VARIANTS["log-soft-floor+ceiling+off-support-relative"], "reward.occupancy_entropy=1.0"]
 # MADE's twin row without each demonstration's first 50 steps (demonstrations.skip_first_steps=50): every MADE row
-# stood in the expert's start pose, which MADE rates at the expert's lower quartile (z -1.05 for the twin's own late
-# training states, -0.61 for the moving states of EBM seed 2 of the row above; the EBM's fit: -4.97 and -1.74); fitted
-# without the 50 steps leaving the reset state, MADE puts the standing controller at -9.9 IQRs, below every noisy
+# stood in the expert's start pose, which MADE rates at the expert's lower quartile: z -1.05 for the twin's late
+# training states, -0.90 for the forward-moving ones of EBM seed 1 of the denoising entropy row (1.3 nats apart; that
+# run's EBM: 7.4), and fitted without the 50 steps leaving the reset state -4.61 and -1.22 (31.9 nats apart;
+# benchmarks/results/standing_trap.md); so fitted, MADE puts the standing controller at -9.9 IQRs, below every noisy
 # hopper (-2.1 to -5.8), and every shape ranks all five above standing
 # (benchmarks/results/reward_policy_ranking/Hopper-v5_made_skip50_entropy.md)
 VARIANTS["skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"] = [

@@ -129,7 +129,7 @@ def rollouts(env_id: str, episodes: int, seed: int, max_steps: int = 1000) -> li
 
 
 def fit(env_id: str, model: str, seed: int, smoothing: float = 0.0, copies: int = 10, epochs: int = 200,
-        num_demos: int = 1, dsm_noise: float | None = None, skip_first_steps: int = 0):
+        num_demos: int = 1, dsm_noise: float | None = None, skip_first_steps: int = 0, num_components: int = 1):
     """The density of ``num_demos`` demonstrations (the paper's Tables 2 and 8: 1; Tables 5, 7 and 9:
     25); ``smoothing > 0`` fits it to ``copies`` noisy copies of the pairs (noise in expert stds,
     :func:`~torchrl_ndi.data.perturb_pairs`): a kernel-smoothed density; ``dsm_noise`` fits the EBM by
@@ -146,7 +146,8 @@ def fit(env_id: str, model: str, seed: int, smoothing: float = 0.0, copies: int 
         train = TensorDict(observation=torch.cat([o for o, _ in pairs]), action=torch.cat([a for _, a in pairs]),
                            batch_size=[copies * demos.numel()])
     torch.manual_seed(seed)
-    loss = make_density_loss(model, obs_dim, act_dim, dsm_noise=dsm_noise)  # 256 x 256, spectral norm
+    loss = make_density_loss(model, obs_dim, act_dim, dsm_noise=dsm_noise,
+                             num_components=num_components)  # 256 x 256, spectral norm
     # the same number of gradient steps as on the plain pairs
     result = fit_density(loss, train, epochs=epochs // (copies if smoothing > 0 else 1), batch_size=256, lr=1e-4,
                          validation_fraction=0.1, seed=seed, progress=False)
