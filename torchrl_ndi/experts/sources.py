@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import os
 
-import torch
 from tensordict import TensorDict
 from torchrl.envs.utils import ExplorationType
 
@@ -93,18 +92,14 @@ def _chosen_demonstrations(env_id: str, *, num_trajectories: int, seed: int, sou
         return load_shipped_demonstrations(env_id, num_trajectories=num_trajectories, seed=seed)
     elif env_id == POINT_REACH_ID:
         env = make_env(env_id)
-        # the expert's action noise is drawn from torch's generator: fork it and seed it, so that the pool is
-        # the same in every run and test, whatever the caller's generator state, and the caller's is left as it was
-        with torch.random.fork_rng(devices=[]):
-            torch.manual_seed(BUILT_IN_EXPERT_SEED)
-            data = collect_demonstrations(
-                env,
-                make_point_reach_expert(),
-                num_trajectories=pool_size,
-                max_steps=50,
-                seed=BUILT_IN_EXPERT_SEED,
-                exploration_type=ExplorationType.RANDOM,
-            )
+        data = collect_demonstrations(
+            env,
+            make_point_reach_expert(),
+            num_trajectories=pool_size,
+            max_steps=50,
+            seed=BUILT_IN_EXPERT_SEED,
+            exploration_type=ExplorationType.RANDOM,
+        )
     else:
         raise ValueError(
             f"There are no built-in demonstrations for {env_id!r}; pass the path of a file written "
