@@ -148,12 +148,12 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /root/snap30b
+    cwd: /root/snap31
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /root/snap30b/examples/config
+    - path: /root/snap31/examples/config
       schema: file
       provider: main
     - path: ''
