@@ -72,8 +72,10 @@ def expert_demonstrations(
     return drop_first_steps(data, skip_first_steps or 0)
 
 
-def _chosen_demonstrations(env_id: str, *, num_trajectories: int, seed: int, source: str, path, dataset_id,
-                           reader: str, pool_size: int) -> TensorDict:
+def _chosen_demonstrations(env_id: str, *, num_trajectories: int, seed: int, source: str,
+                           path: str | os.PathLike | None, dataset_id: str | None, reader: str,
+                           pool_size: int) -> TensorDict:
+    """The ``num_trajectories`` demonstrations of :func:`expert_demonstrations`, as recorded."""
     if source == "auto":
         source = "minari" if dataset_id is not None else "file" if path is not None else "expert"
     if source == "file":
