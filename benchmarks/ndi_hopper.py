@@ -158,7 +158,7 @@ VARIANTS["log-soft-floor+ceiling+off-support-relative+occupancy-entropy"] = [
 # training states, -0.90 for the forward-moving ones of EBM seed 1 of the denoising entropy row (1.3 nats apart; that
 # run's EBM: 7.4), and fitted without the 50 steps leaving the reset state -4.61 and -1.22 (31.9 nats apart;
 # benchmarks/results/standing_trap.md); so fitted, MADE puts the standing controller at -9.9 IQRs, below every noisy
-# hopper (-2.1 to -5.8), and every shape ranks all five above standing
+# hopper (-2.1 to -5.8), and every shape but robust/floor ranks all five above both standing controllers
 # (benchmarks/results/reward_policy_ranking/Hopper-v5_made_skip50_entropy.md)
 VARIANTS["skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"] = [
     *VARIANTS["log-soft-floor+ceiling+off-support-relative+occupancy-entropy"], "demonstrations.skip_first_steps=50"]
