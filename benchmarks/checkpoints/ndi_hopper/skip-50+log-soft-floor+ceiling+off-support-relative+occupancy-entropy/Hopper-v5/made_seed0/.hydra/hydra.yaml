@@ -147,12 +147,12 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /root/snap31b
+    cwd: /root/snap31c
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /root/snap31b/examples/config
+    - path: /root/snap31c/examples/config
       schema: file
       provider: main
     - path: ''
