@@ -1,7 +1,8 @@
 """Each SAC-era baseline learns PointReach from one demonstration: it beats the random policy.
 
-The budgets are the smallest at which every seed clears the margin on a 2-core CPU; they are
-short next to the paper's, so these tests show that each method learns, not how well.
+The budgets are small ones at which every seed clears the margin on a 2-core CPU (each was the
+smallest found when it was set); they are short next to the paper's, so these tests show that
+each method learns, not how well.
 """
 from __future__ import annotations
 
@@ -24,8 +25,9 @@ METHODS = {
                     "discriminator.gradient_penalty=10"],
     # RED: the median-heuristic sigma (about 660 here) leaves the reward 0 wherever random
     # exploration goes, as the paper reports for RED without BC; a hand-set sigma, as the public
-    # code sets one per task, makes the support reward reachable
-    "red_sac.py": ["sac.total_frames=5000", "eval.interval=5000", "red.hidden_sizes=[64,64]", "red.sigma=10"],
+    # code sets one per task, makes the support reward reachable. 5000 frames sufficed while the
+    # built-in pool followed the caller's generator; on the fixed pool one seed was at -48 there
+    "red_sac.py": ["sac.total_frames=8000", "eval.interval=8000", "red.hidden_sizes=[64,64]", "red.sigma=10"],
     "value_dice.py": ["sac.total_frames=1500", "eval.interval=1500", "sac.start_updates_frames=500",
                       "sac.utd_ratio=2", "value_dice.nu_hidden_sizes=[64,64]"],
 }

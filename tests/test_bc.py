@@ -22,12 +22,27 @@ def test_bc_from_one_demonstration_beats_random(loss_function):
         torch.manual_seed(seed)
         demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=1, seed=seed)
         actor = _actor(demos, env)
-        fit_bc(actor, demos, loss_function=loss_function, epochs=300, patience=30, seed=seed, progress=False)
+        # 5 held-out pairs: their loss can stay flat for 30 epochs while the fit improves, so no early stop
+        fit_bc(actor, demos, loss_function=loss_function, epochs=300, patience=None, seed=seed, progress=False)
         bc_returns.append(evaluate_policy(env, actor, num_episodes=5, max_steps=50).mean_return)
     random = evaluate_policy(env, lambda td: td.set("action", env.action_spec.rand()), num_episodes=20, max_steps=50)
     print("BC returns", bc_returns, "random mean", random.mean_return)
     assert min(bc_returns) > random.returns.max(), (bc_returns, random.returns)
     assert stats.ttest_ind(bc_returns, random.returns.tolist(), equal_var=False, alternative="greater").pvalue < 0.05
+
+
+def test_an_early_stop_on_the_first_epochs_weights_is_warned(caplog):
+    env = make_env(POINT_REACH_ID)
+    demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=2, seed=0)
+    actor = _actor(demos, env)
+    with caplog.at_level("WARNING", logger="torchrl_ndi"):
+        result = fit_bc(actor, demos, epochs=50, patience=3, lr=0.0, seed=0, progress=False)  # nothing can improve
+    assert result.stopped_early and result.best_epoch == 0
+    assert "never improved on the first epoch" in caplog.text and "patience=None" in caplog.text
+    caplog.clear()
+    with caplog.at_level("WARNING", logger="torchrl_ndi"):
+        fit_bc(actor, demos, epochs=50, patience=3, lr=1e-3, seed=0, progress=False)
+    assert "never improved" not in caplog.text
 
 
 def test_bc_early_stopping_and_gradients_only_to_actor():

@@ -11,6 +11,7 @@ from torchrl_ndi.data import (
 )
 from torchrl_ndi.density import MADE
 from torchrl_ndi.envs import POINT_REACH_ID
+from torchrl_ndi.envs.point_reach import PointReachExpert
 from torchrl_ndi.experts import expert_demonstrations
 from torchrl_ndi.objectives import DensityNLLLoss
 from torchrl_ndi.training import fit_density
@@ -27,6 +28,23 @@ def test_pool_shapes_and_dtypes(pool):
     assert pool["next", "terminated"].dtype == torch.bool
     assert torch.unique(pool["trajectory"]).numel() == 25
     assert pool.shape[0] == 25 * 50  # PointReach's expert never falls: full 50-step episodes
+
+
+def test_built_in_pool_is_one_pool_whatever_the_callers_random_state(pool):
+    # the expert's sampled actions come from a generator seeded with BUILT_IN_EXPERT_SEED inside
+    # fork_rng: neither the caller's torch seed nor what the caller drew before changes the pool,
+    # and recording it leaves the caller's stream where it was
+    torch.manual_seed(123)
+    torch.rand(17)
+    state = torch.random.get_rng_state()
+    again = expert_demonstrations(POINT_REACH_ID, num_trajectories=25, seed=0)
+    assert torch.equal(torch.random.get_rng_state(), state)
+    for key in ("observation", "action", ("next", "observation")):
+        assert torch.equal(again.get(key), pool.get(key)), key
+    # the actions are really sampled (RANDOM exploration), not the expert's mean action: a fixed
+    # pool, not a noiseless one
+    mean_action = PointReachExpert()(again["observation"])
+    assert (again["action"] - mean_action).abs().max() > 0.05
 
 
 def test_subsampling_by_seed_is_repeatable(pool):
@@ -51,10 +69,7 @@ def test_drop_first_steps_drops_each_trajectorys_start_and_only_it(pool):
     for tid, traj in ((ids[0], first), (ids[1], second)):
         assert torch.equal(kept[kept["trajectory"] == tid]["observation"], traj["observation"][10:])
     assert drop_first_steps(a, 0) is a
-    # the built-in pool's action noise comes from torch's generator: the same state for both
-    torch.manual_seed(0)
     via_source = expert_demonstrations(POINT_REACH_ID, num_trajectories=2, seed=3, skip_first_steps=10)
-    torch.manual_seed(0)
     recorded = expert_demonstrations(POINT_REACH_ID, num_trajectories=2, seed=3)
     assert torch.equal(via_source["observation"], drop_first_steps(recorded, 10)["observation"])
     with pytest.raises(ValueError, match="leave nothing of trajectories"):

@@ -31,12 +31,16 @@ def collect_demonstrations(
 
     Two seeding modes:
 
-    * ``seed_each=False`` (default): the env is seeded once with ``seed``, and the episodes
-      ``0 .. num_trajectories - 1`` follow one another, so the set is repeatable as a whole.
+    * ``seed_each=False`` (default): the env and torch are seeded once with ``seed``, and the
+      episodes ``0 .. num_trajectories - 1`` follow one another, so the set is repeatable as a whole.
     * ``seed_each=True``: episode ``i`` of ``indices`` runs with the env and torch seeded
       ``seed + i``, so any subset is reproducible without the others: a shipped file can hold
       the first few and the rest be generated on demand (how the experts' demonstrations are
       recorded, :mod:`torchrl_ndi.experts`).
+
+    Either way the recording depends on ``seed`` alone, not on the caller's random state: torch's
+    generators are seeded inside :func:`torch.random.fork_rng` and restored afterwards, so sampled
+    actions (``ExplorationType.RANDOM``) repeat, and the caller's own random stream is left as it was.
 
     Args:
         env: the environment.
@@ -44,7 +48,7 @@ def collect_demonstrations(
 
     Keyword Args:
         max_steps: episode length limit.
-        seed: the env seed (``seed_each``: the base seed).
+        seed: the env's and torch's seed (``seed_each``: the base seed).
         num_trajectories: how many episodes, numbered from 0 (or give ``indices``).
         indices: which episodes (``seed_each=True`` only); their numbers become the
             ``trajectory`` index.
@@ -58,10 +62,11 @@ def collect_demonstrations(
     indices = list(range(num_trajectories)) if indices is None else [int(i) for i in indices]
     if not indices:
         raise ValueError(f"At least one trajectory is needed, got num_trajectories={num_trajectories}.")
-    if not seed_each:
-        env.set_seed(int(seed))
     episodes = []
-    with set_exploration_type(exploration_type):
+    with torch.random.fork_rng(), set_exploration_type(exploration_type):
+        if not seed_each:
+            env.set_seed(int(seed))
+            torch.manual_seed(int(seed))
         for i in indices:
             if seed_each:
                 env.set_seed(int(seed) + i)

@@ -49,6 +49,10 @@ def fit_bc(
         lr: Adam learning rate.
         validation_fraction: share held out for early stopping.
         patience: epochs without validation improvement before stopping; ``None`` runs all.
+            With one short demonstration the held-out share is a handful of pairs (5 of
+            PointReach's 50), whose loss can stay flat for dozens of epochs while the fit
+            improves; early stopping then keeps an untrained policy (logged as a warning).
+            Run all epochs (``None``) there.
         seed: seeds the split and the batch order.
         progress: show a progress bar.
 

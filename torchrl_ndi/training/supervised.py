@@ -71,6 +71,8 @@ def fit_loss_module(
     Keeps the ``state_module`` weights of the epoch with the lowest validation loss (the
     last epoch's without validation data); with ``patience``, stops after that many epochs
     without improvement. Seeds the batch order and the loss's random draws with ``seed``.
+    A stop that keeps the first epoch's weights is logged as a warning: it usually means
+    the validation set is too small to show progress, not that the fit is done.
     """
     if epochs < 1 or batch_size < 1:
         raise ValueError(f"epochs and batch_size must be >= 1, got {epochs} and {batch_size}.")
@@ -119,6 +121,11 @@ def fit_loss_module(
         state_module.load_state_dict(best_state)
     else:
         result.best_epoch = len(result.train_loss) - 1
+    if result.stopped_early and result.best_epoch == 0:
+        logger.warning(
+            "%s: the validation loss (%d samples) never improved on the first epoch's, so the weights kept are "
+            "those after one epoch. A held-out share this small can plateau while the fit still improves: "
+            "raise patience, or pass patience=None to run all %d epochs.", desc, validation.shape[0], epochs)
     state_module.eval()
     logger.info("%s: train loss %.4f, best epoch %d", desc, result.train_loss[-1], result.best_epoch)
     return result
