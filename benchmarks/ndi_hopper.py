@@ -162,6 +162,11 @@ VARIANTS["log-soft-floor+ceiling+off-support-relative+occupancy-entropy"] = [
 # (benchmarks/results/reward_policy_ranking/Hopper-v5_made_skip50_entropy.md)
 VARIANTS["skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"] = [
     *VARIANTS["log-soft-floor+ceiling+off-support-relative+occupancy-entropy"], "demonstrations.skip_first_steps=50"]
+# the EBM entropy row with the same skip: its denoising fit already rates standing 7.4 nats below moving
+# (standing_trap.md), and the skip moved all three MADE seeds off the standing pose (0.67-0.72 at 300k)
+VARIANTS["skip-50+fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"] = [
+    *VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"],
+    "demonstrations.skip_first_steps=50"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
 # it the same way, and the pair of rows is the lock-step equivalence check on Hopper
