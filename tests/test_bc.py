@@ -45,6 +45,37 @@ def test_an_early_stop_on_the_first_epochs_weights_is_warned(caplog):
     assert "never improved" not in caplog.text
 
 
+def test_min_updates_keeps_early_stopping_from_ending_a_short_demonstrations_fit():
+    """One PointReach demonstration (45 training pairs: one Adam step an epoch) under ``patience=20``: the 5
+    held-out pairs' loss stays flat for 20 epochs, and the fit keeps the first epoch's (untrained) weights.
+    With ``min_updates`` the same rule runs at least that many steps and the policy reaches the goal."""
+    env = make_env(POINT_REACH_ID, seed=77)
+    random = evaluate_policy(env, lambda td: td.set("action", env.action_spec.rand()), num_episodes=20, max_steps=50)
+    returns = {}
+    for min_updates in (0, 400):
+        torch.manual_seed(2)
+        demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=1, seed=2)
+        actor = _actor(demos, env)
+        result = fit_bc(actor, demos, epochs=1000, patience=20, min_updates=min_updates, seed=2, progress=False)
+        returns[min_updates] = evaluate_policy(env, actor, num_episodes=5, max_steps=50).mean_return
+        if min_updates:
+            assert len(result.train_loss) >= min_updates and result.best_epoch > 20, result  # one step an epoch
+        else:
+            assert result.stopped_early and result.best_epoch == 0, result
+    assert returns[0] < random.returns.max() < returns[400], (returns, random.returns)
+
+
+def test_min_updates_raises_too_few_epochs_and_rejects_a_negative_budget():
+    env = make_env(POINT_REACH_ID)
+    demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=2, seed=0)  # 90 training pairs: 1 step an epoch
+    result = fit_bc(_actor(demos, env), demos, epochs=5, patience=None, min_updates=30, seed=0, progress=False)
+    assert len(result.train_loss) == 30
+    result = fit_bc(_actor(demos, env), demos, epochs=5, patience=None, min_updates=3, seed=0, progress=False)
+    assert len(result.train_loss) == 5  # enough epochs already: min_updates only ever adds
+    with pytest.raises(ValueError, match="min_updates must be >= 0"):
+        fit_bc(_actor(demos, env), demos, epochs=5, min_updates=-1, progress=False)
+
+
 def test_bc_early_stopping_and_gradients_only_to_actor():
     env = make_env(POINT_REACH_ID)
     demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=2, seed=0)

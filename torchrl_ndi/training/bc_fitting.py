@@ -22,6 +22,7 @@ def fit_bc(
     lr: float = 1e-3,
     validation_fraction: float = 0.1,
     patience: int | None = 20,
+    min_updates: int = 0,
     seed: int = 0,
     progress: bool = True,
 ) -> FitResult:
@@ -52,7 +53,11 @@ def fit_bc(
             With one short demonstration the held-out share is a handful of pairs (5 of
             PointReach's 50), whose loss can stay flat for dozens of epochs while the fit
             improves; early stopping then keeps an untrained policy (logged as a warning).
-            Run all epochs (``None``) there.
+            Run all epochs (``None``) there, or set ``min_updates``.
+        min_updates: at least this many gradient steps, whatever ``epochs`` and ``patience``
+            say (``epochs`` is raised to reach them; early stopping waits for them). An epoch of
+            a small data set is a single step, so an epoch-counted patience shrinks with the data.
+            Default ``0``, the epochs alone.
         seed: seeds the split and the batch order.
         progress: show a progress bar.
 
@@ -76,5 +81,6 @@ def fit_bc(
     train, val = split_data(data, validation_fraction, torch.Generator().manual_seed(int(seed)))
     return fit_loss_module(
         loss, train, val, parameters=actor.parameters(), state_module=actor, epochs=epochs,
-        batch_size=batch_size, lr=lr, seed=seed, patience=patience, progress=progress, desc="fit BC",
+        batch_size=batch_size, lr=lr, seed=seed, patience=patience,
+        min_updates=min_updates, progress=progress, desc="fit BC",
     )

@@ -1,9 +1,6 @@
 """Phase 1 of NDI: fitting a density model to expert state-action pairs."""
 from __future__ import annotations
 
-import logging
-import math
-
 import torch
 from tensordict import TensorDictBase
 from torchrl.objectives import LossModule
@@ -16,8 +13,6 @@ from torchrl_ndi.objectives.density_nll import DensityNLLLoss
 from torchrl_ndi.objectives.denoising_score_matching import DenoisingScoreMatchingLoss
 from torchrl_ndi.objectives.score_matching import SlicedScoreMatchingLoss
 from torchrl_ndi.training.supervised import FitResult, fit_loss_module, split_data
-
-log = logging.getLogger(__name__)
 
 __all__ = ["DENSITY_MODELS", "fit_density", "make_density_loss"]
 
@@ -157,11 +152,6 @@ def fit_density(
     train, val = split_data(data, validation_fraction, generator)
     if standardize:
         density.fit_standardization(train.get(keys.observation), train.get(keys.action))
-    per_epoch = math.ceil(train.shape[0] / max(batch_size, 1))  # fit_loss_module rejects batch_size < 1
-    if epochs * per_epoch < min_updates:
-        log.info("%d epochs of %d batch(es) are fewer than min_updates=%d: fitting %d epochs", epochs, per_epoch,
-                 min_updates, math.ceil(min_updates / per_epoch))
-        epochs = math.ceil(min_updates / per_epoch)
     if not (lr > 0 and gain_lr > 0):
         raise ValueError(f"lr and gain_lr must be > 0, got lr={lr}, gain_lr={gain_lr}.")
     sharp = density.sharpness_parameters()
@@ -170,5 +160,6 @@ def fit_density(
         groups.append({"params": sharp, "lr": gain_lr})
     return fit_loss_module(
         loss_module, train, val, parameters=groups, state_module=density, epochs=epochs,
-        batch_size=batch_size, lr=lr, seed=seed, progress=progress, desc=f"fit {type(density).__name__}",
+        batch_size=batch_size, lr=lr, seed=seed, min_updates=min_updates, progress=progress,
+        desc=f"fit {type(density).__name__}",
     )

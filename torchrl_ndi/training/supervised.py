@@ -63,6 +63,7 @@ def fit_loss_module(
     lr: float,
     seed: int,
     patience: int | None = None,
+    min_updates: int = 0,
     progress: bool = True,
     desc: str = "fit",
 ) -> FitResult:
@@ -73,11 +74,25 @@ def fit_loss_module(
     without improvement. Seeds the batch order and the loss's random draws with ``seed``.
     A stop that keeps the first epoch's weights is logged as a warning: it usually means
     the validation set is too small to show progress, not that the fit is done.
+
+    ``min_updates`` is a budget in gradient steps, not epochs: on a small ``train``, where an
+    epoch is a single batch, ``epochs`` is raised to reach it, and ``patience`` cannot end the
+    fit before it. An epoch-counted budget or patience otherwise shrinks with the data set
+    (50 pairs: one Adam step an epoch, so a patience of 20 epochs is 20 steps).
     """
     if epochs < 1 or batch_size < 1:
         raise ValueError(f"epochs and batch_size must be >= 1, got {epochs} and {batch_size}.")
     if patience is not None and patience < 1:
         raise ValueError(f"patience must be >= 1 or None, got {patience}.")
+    if min_updates < 0:
+        raise ValueError(f"min_updates must be >= 0, got {min_updates}.")
+    if train.shape[0] < 1:
+        raise ValueError("train is empty: there is nothing to fit.")
+    per_epoch = math.ceil(train.shape[0] / batch_size)
+    if epochs * per_epoch < min_updates:
+        logger.info("%s: %d epochs of %d batch(es) are fewer than min_updates=%d: fitting %d epochs", desc, epochs,
+                    per_epoch, min_updates, math.ceil(min_updates / per_epoch))
+        epochs = math.ceil(min_updates / per_epoch)
     device = train.device if train.device is not None else torch.device("cpu")
     generator = torch.Generator().manual_seed(int(seed))
     optimizer = torch.optim.Adam(parameters, lr=lr)
@@ -114,7 +129,7 @@ def fit_loss_module(
                 best_state = copy.deepcopy(state_module.state_dict())
             else:
                 since_best += 1
-                if patience is not None and since_best >= patience:
+                if patience is not None and since_best >= patience and (epoch + 1) * per_epoch >= min_updates:
                     result.stopped_early = True
                     break
     if best_state is not None:
@@ -125,7 +140,8 @@ def fit_loss_module(
         logger.warning(
             "%s: the validation loss (%d samples) never improved on the first epoch's, so the weights kept are "
             "those after one epoch. A held-out share this small can plateau while the fit still improves: "
-            "raise patience, or pass patience=None to run all %d epochs.", desc, validation.shape[0], epochs)
+            "raise patience or min_updates, or pass patience=None to run all %d epochs.", desc,
+            validation.shape[0], epochs)
     state_module.eval()
     logger.info("%s: train loss %.4f, best epoch %d", desc, result.train_loss[-1], result.best_epoch)
     return result
