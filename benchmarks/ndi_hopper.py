@@ -40,6 +40,10 @@ from torchrl_ndi.experts import reference_returns  # noqa: E402
 from torchrl_ndi.sweeps.report import read_scalar_csv  # noqa: E402
 from torchrl_ndi.training import checkpoint_frames, pack_run, unpack_run  # noqa: E402
 
+#: The oracle's committed curves: ``<env>/ours/seed<N>/eval/return.csv`` (``benchmarks/learner_vs_sb3.py``).
+ORACLE_CURVES = ROOT / "benchmarks" / "results" / "learner_vs_sb3" / "curves"
+#: Row-name parts that mark an acceleration (a row of its own, never compared as plain NDI).
+ACCELERATIONS = ("expert-replay", "bc-pretrain")
 #: Where ``pack`` keeps the runs' light copies (committed; ``unpack`` puts them back).
 LIGHT = ROOT / "benchmarks" / "checkpoints" / "ndi_hopper"
 #: The rows: plain NDI first, then each acceleration on its own.
@@ -221,6 +225,35 @@ def _committed_curves(curves_dir: Path) -> dict[tuple[str, str, int], Path]:
     return found
 
 
+def _steps_to(curve: dict[int, float], norm, level: float = 0.9) -> int | None:
+    """The first evaluation at which ``curve`` reaches ``level`` normalised score, or ``None``."""
+    return next((k for k in sorted(curve) if norm(curve[k]) >= level), None)
+
+
+def _to90_text(to90: list[int | None]) -> str:
+    return ", ".join("not yet" if t is None else str(t) for t in to90)
+
+
+def _compare_curves(first: dict[int, dict[int, float]], second: dict[int, dict[int, float]], norm):
+    """Two rows' curves (``{seed: {step: return}}``) on the evaluations every run of both reached.
+
+    Returns ``None`` when either has fewer than 2 seeds or they share no evaluation, else
+    ``(steps, first_means, second_means, welch_p, first_to90, second_to90)``: each seed's curve mean
+    over those steps, the two-sided Welch t-test of the means, and each seed's steps to 0.9 within them.
+    """
+    from scipy import stats
+
+    if len(first) < 2 or len(second) < 2:
+        return None
+    steps = sorted(set.intersection(*(set(c) for c in [*first.values(), *second.values()])))
+    if not steps:
+        return None
+    means = [[sum(c[k] for k in steps) / len(steps) for _, c in sorted(row.items())] for row in (first, second)]
+    to90 = [[_steps_to({k: c[k] for k in steps}, norm) for _, c in sorted(row.items())] for row in (first, second)]
+    welch = stats.ttest_ind(means[0], means[1], equal_var=False).pvalue
+    return steps, means[0], means[1], welch, to90[0], to90[1]
+
+
 def _lockstep_twins(curves: dict, norm) -> list[str]:
     """The lock-step equivalence check on this task: each ``+lockstep`` row against its single-run twin.
 
@@ -233,22 +266,51 @@ def _lockstep_twins(curves: dict, norm) -> list[str]:
     for (variant, model), lockstep in sorted(curves.items()):
         twin = curves.get((variant.removesuffix(LOCKSTEP), model)) if variant.endswith(LOCKSTEP) else None
         seeds = sorted(set(lockstep) & set(twin)) if twin else []
-        if len(seeds) < 2:
+        compared = _compare_curves({s: twin[s] for s in seeds}, {s: lockstep[s] for s in seeds}, norm)
+        if compared is None:
             continue
-        steps = sorted(set.intersection(*(set(c) for c in [*(twin[s] for s in seeds), *(lockstep[s] for s in seeds)])))
-        if not steps:
-            continue
-        single_means = [sum(twin[s][k] for k in steps) / len(steps) for s in seeds]
-        lockstep_means = [sum(lockstep[s][k] for k in steps) / len(steps) for s in seeds]
-        to90 = [(next((k for k in sorted(c[s]) if norm(c[s][k]) >= 0.9), None)) for c in (twin, lockstep) for s in seeds]
-        welch = stats.ttest_ind(single_means, lockstep_means, equal_var=False).pvalue
+        steps, single_means, lockstep_means, welch, single_to90, lockstep_to90 = compared
         paired = stats.ttest_rel(single_means, lockstep_means).pvalue
         lines += ["", f"Lock-step twin ({variant}, {model} against {variant.removesuffix(LOCKSTEP)}): seeds "
                   f"{', '.join(map(str, seeds))}, the {len(steps)} evaluations {steps[0]}-{steps[-1]} that every run "
                   f"reached; curve means single {', '.join(f'{m:.0f}' for m in single_means)}, lock-step "
                   f"{', '.join(f'{m:.0f}' for m in lockstep_means)} (Welch p = {welch:.2f}, paired p = {paired:.2f}); "
-                  "steps to 0.9 single " + ", ".join("not yet" if t is None else str(t) for t in to90[:len(seeds)])
-                  + ", lock-step " + ", ".join("not yet" if t is None else str(t) for t in to90[len(seeds):]) + "."]
+                  f"steps to 0.9 single {_to90_text(single_to90)}, lock-step {_to90_text(lockstep_to90)}."]
+    return lines
+
+
+def oracle_curves(env: str) -> dict[int, dict[int, float]]:
+    """``{seed: {step: return}}`` of the oracle, the library's SAC on the env's own reward with the same learner
+    settings (``benchmarks/learner_vs_sb3.py``'s ``ours`` runs, committed); empty where there are none."""
+    found = {}
+    for d in sorted((ORACLE_CURVES / env / "ours").glob("seed*")):
+        if (d / "eval" / "return.csv").exists() and d.name[4:].isdigit():
+            steps, values = read_scalar_csv(d / "eval" / "return.csv")
+            found[int(d.name[4:])] = dict(zip(steps, values))
+    return found
+
+
+def _against_oracle(curves: dict, oracle: dict[int, dict[int, float]], norm) -> list[str]:
+    """Each plain row (no acceleration) with 2+ seeds against SAC on the env's own reward (the issue's oracle)."""
+    if len(oracle) < 2:
+        return []
+    lines = ["", "## Plain NDI against the oracle", "",
+             f"The oracle: the library's SAC on the env's own reward, the same learner settings and seeds "
+             f"({', '.join(map(str, sorted(oracle)))}), 1 thread (`benchmarks/results/learner_vs_sb3/`, its `ours` "
+             "runs). Curve means: each seed's mean return over the evaluations that every run of both rows reached, "
+             "two-sided Welch t-test; steps to 0.9 within those evaluations.", "",
+             "| row | evaluations | row's curve means | oracle's | Welch p | row's steps to 0.9 | oracle's |",
+             "|---|---|---|---|---|---|---|"]
+    for (variant, model), seeds in sorted(curves.items()):
+        if any(variant.startswith(a) or f"+{a}" in variant for a in ACCELERATIONS):
+            continue
+        compared = _compare_curves(seeds, oracle, norm)
+        if compared is None:
+            continue
+        steps, row_means, oracle_means, welch, row_to90, oracle_to90 = compared
+        lines.append(f"| {variant}, {model} | {len(steps)} ({steps[0]}-{steps[-1]}) | "
+                     f"{', '.join(f'{m:.0f}' for m in row_means)} | {', '.join(f'{m:.0f}' for m in oracle_means)} | "
+                     f"{welch:.2f} | {_to90_text(row_to90)} | {_to90_text(oracle_to90)} |")
     return lines
 
 
@@ -314,13 +376,14 @@ def report(args: argparse.Namespace) -> None:
               "|---|---|---|---|---|---|---|"]
     for (variant, model), seeds in sorted(curves.items()):
         last = {s: max(c) for s, c in seeds.items()}
-        to90 = {s: next((k for k in sorted(c) if norm(c[k]) >= 0.9), None) for s, c in seeds.items()}
+        to90 = {s: _steps_to(c, norm) for s, c in seeds.items()}
         lines.append(f"| {variant}, {model} | {len(seeds)} | {', '.join(str(last[s]) for s in sorted(seeds))} | "
                      + ", ".join(f"{seeds[s][last[s]]:.0f}" for s in sorted(seeds)) + " | "
                      + ", ".join(f"{max(seeds[s].values()):.0f} ({norm(max(seeds[s].values())):.2f})" for s in sorted(seeds))
                      + " | " + ", ".join("not yet" if to90[s] is None else str(to90[s]) for s in sorted(seeds))
                      + " | " + ", ".join(f"{q_peak[(variant, model)][s]:.0f}" for s in sorted(seeds)) + " |")
     lines += _lockstep_twins(curves, norm)
+    lines += _against_oracle(curves, oracle_curves(args.env), norm)
     if hopper:
         lines += ["", "The paper's Table 9 for NDI on Hopper, " + PAPER_TABLE9_NOTE + ": "
                   + ", ".join(f"NDI+{m.upper()} {v}" for m, v in PAPER_TABLE9.items())

@@ -86,6 +86,25 @@ def rollout(actor, env_id: str, seed: int, max_steps: int) -> tuple[torch.Tensor
     return torch.stack(states), torch.stack(actions), ret
 
 
+def density_pull(density: DensityModel, states: torch.Tensor, actions: torch.Tensor, scale: torch.Tensor) -> torch.Tensor:
+    """``d log q / d s`` at each ``(s, a)``, per ``scale`` of each coordinate (shape ``[T, obs_dim]``)."""
+    s = states.detach().clone().requires_grad_(True)
+    (grad,) = torch.autograd.grad(density.log_prob(s, actions).sum(), s)
+    return grad * scale
+
+
+@torch.no_grad()
+def shifted_log_q(density: DensityModel, states: torch.Tensor, actions: torch.Tensor, coordinate: int,
+                  shifts: torch.Tensor) -> torch.Tensor:
+    """The median ``log q`` of the pairs with ``states[:, coordinate]`` moved by each of ``shifts``."""
+    out = []
+    for shift in shifts:
+        moved = states.clone()
+        moved[:, coordinate] += shift
+        out.append(density.log_prob(moved, actions).reshape(-1).median())
+    return torch.stack(out)
+
+
 def _row(values: torch.Tensor) -> str:
     return " | ".join(f"{float(v):.2f}" for v in values)
 
@@ -113,6 +132,11 @@ def main(argv=None) -> None:
     late = states[-args.tail:]
     z_late = (late.mean(0) - mu) / sd
     nearest = int((((expert_obs - late.mean(0)) / sd) ** 2).sum(-1).argmin())
+    pull = density_pull(density, states, actions, sd)
+    far = int(z_late.abs().argmax())
+    toward = -float(torch.sign(z_late[far]))  # +1: the expert's mean is above the policy's
+    steps = torch.arange(0, int(z_late[far].abs().ceil()) + 3)
+    moved_log_q = shifted_log_q(density, states, actions, far, toward * steps * sd[far])
     _, _, header = report_header("A trained imitator's pose and its density reward", "policy_pose.py", threads=1)
     dims = " | ".join(str(i) for i in range(states.shape[-1]))
     lines = header + [
@@ -147,6 +171,24 @@ def main(argv=None) -> None:
         "",
         f"Late action: {_row(actions[-args.tail:].mean(0))}; the expert's at step {nearest}: "
         f"{_row(demos['action'][nearest])}.",
+        "",
+        "Where the density pulls the policy's pairs: `d log q / d s`, in nats per expert standard deviation of each "
+        "coordinate, over the policy's whole episode (a positive median: a larger value of that coordinate scores "
+        "higher). Beside it, the policy's mean over the episode in expert stds from the expert's mean:",
+        "",
+        f"| | {dims} |",
+        "|---|" + "---|" * states.shape[-1],
+        f"| median d log q / d s (nats per expert std) | {_row(pull.median(0).values)} |",
+        f"| share of the policy's pairs with d log q / d s > 0 | {_row((pull > 0).float().mean(0))} |",
+        f"| policy's episode mean (expert stds) | {_row((states.mean(0) - mu) / sd)} |",
+        "",
+        f"Coordinate {far}, the late state's furthest from the expert's ({float(z_late[far]):+.2f} expert stds): the "
+        "median `log q` of the policy's pairs with that coordinate of every state moved toward the expert's mean by "
+        f"k expert stds (the expert's own median: {float(log_q_expert.median()):.2f}):",
+        "",
+        "| k | " + " | ".join(str(int(k)) for k in steps) + " |",
+        "|---|" + "---|" * len(steps),
+        f"| median log q | {_row(moved_log_q)} |",
     ]
     atomic_write_text("\n".join(lines) + "\n", args.out)
     print("\n".join(lines))

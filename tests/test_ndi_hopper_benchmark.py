@@ -31,7 +31,25 @@ def test_lockstep_twin_line_compares_curve_means_over_the_evaluations_all_reache
     # the evaluations at 10 and 20 only: means 200 and 300 single, 200 and 305 lock-step
     assert "the 2 evaluations 10-20" in line
     assert "curve means single 200, 300, lock-step 200, 305" in line
-    assert "steps to 0.9 single 30, 20, lock-step not yet, 20" in line
+    # steps to 0.9 within the evaluations compared too: seed 0's single run crosses only at 30
+    assert "steps to 0.9 single not yet, 20, lock-step not yet, 20" in line
+
+
+def test_plain_rows_are_compared_with_the_oracle_and_accelerated_rows_are_not():
+    plain, accelerated = "skip-50+occupancy-entropy", "expert-replay+off-support-relative"
+    oracle = {0: {10: 100.0, 20: 300.0}, 1: {10: 200.0, 20: 500.0}, 2: {10: 150.0, 20: 400.0}}
+    curves = {(plain, "made"): {0: {10: 100.0, 20: 400.0, 30: 50.0}, 1: {10: 300.0, 20: 340.0}},
+              (accelerated, "made"): {0: {10: 390.0, 20: 400.0}, 1: {10: 395.0, 20: 400.0}},
+              ("bc-pretrain", "ebm"): {0: {10: 1.0}, 1: {10: 2.0}},
+              ("plain", "ebm"): {0: {10: 1.0, 20: 2.0}}}  # one seed: no test
+    lines = ndi_hopper._against_oracle(curves, oracle, norm=lambda r: r / 400.0)
+    rows = [x for x in lines if x.startswith("| ") and not x.startswith("| row")]
+    [row] = rows
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    # evaluations 10 and 20: the row's seeds average 250 and 320, the oracle's 200, 350 and 275
+    assert cells[:4] == [f"{plain}, made", "2 (10-20)", "250, 320", "200, 350, 275"]
+    assert cells[5:] == ["20, not yet", "not yet, 20, 20"]
+    assert ndi_hopper._against_oracle(curves, {0: oracle[0]}, norm=lambda r: r / 400.0) == []  # one oracle seed
 
 
 def _fake_run(run: Path, returns: dict[int, float]) -> None:
@@ -56,7 +74,8 @@ def test_report_copies_each_run_and_tabulates_first_crossings_of_0_9(tmp_path):
         # the reward diagnostic and the overrides travel with the curves: the results page quotes them
         assert (copied / "reward_diagnostic.md").read_text() == "# reward diagnostic\n"
         assert (copied / "overrides.yaml").exists() and (copied / "eval" / "return.csv").exists()
-    [line] = [x for x in (results / "README.md").read_text().splitlines() if x.startswith(f"| {row}, made |")]
+    # the first table's row (the oracle's table, from the committed oracle curves, has one too)
+    line = next(x for x in (results / "README.md").read_text().splitlines() if x.startswith(f"| {row}, made |"))
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[1:4] == ["2", "30000, 20000", "500, 1010"]
     assert cells[5] == "20000, not yet" and cells[6] == "80, 80"  # first crossing; peak Q = -min(actor loss)
