@@ -47,7 +47,7 @@ def main(cfg: DictConfig) -> float:
     # ---- Behavioural cloning with early stopping ---------------------------------------------
     fit = fit_bc(actor, demos, loss_function=cfg.bc.loss_function, epochs=cfg.bc.epochs,
                  batch_size=cfg.bc.batch_size, lr=cfg.bc.lr, validation_fraction=cfg.bc.validation_fraction,
-                 patience=cfg.bc.patience, seed=cfg.seed, progress=cfg.progress)
+                 patience=cfg.bc.patience, min_updates=cfg.bc.min_updates, seed=cfg.seed, progress=cfg.progress)
     log.info("BC stopped after %d epochs (best %d, validation loss %.4f)", len(fit.train_loss), fit.best_epoch,
              fit.validation_loss[fit.best_epoch] if fit.validation_loss else float("nan"))
 

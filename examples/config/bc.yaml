@@ -12,7 +12,10 @@ bc:
   hidden_sizes: [256, 256]
   standardize_observations: true   # "drastically improves performance" (appendix B)
   epochs: 1000            # an upper bound: early stopping on the validation loss ends it
-  patience: 20
+  patience: 20            # epochs without a better validation loss before stopping
+  min_updates: 400        # ... but never before this many gradient steps: Table 8's 100 BC epochs on one 1000-step
+                          # demonstration. An epoch of a 50-step one is 1 step, and 20 epochs of patience were 20
+                          # Adam steps (benchmarks/results/bc_early_stopping.md; docs: design, baselines)
   batch_size: 256
   lr: 1.0e-3
   validation_fraction: 0.1
