@@ -38,7 +38,8 @@ from sac_throughput import report_header  # noqa: E402
 from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
 from torchrl_ndi.experts import reference_returns  # noqa: E402
 from torchrl_ndi.sweeps.report import read_scalar_csv  # noqa: E402
-from torchrl_ndi.training import checkpoint_frames, pack_run, unpack_run  # noqa: E402
+from torchrl_ndi.training import (checkpoint_frames, load_run_config, lockstep_seed_dirs, pack_run,  # noqa: E402
+                                  register_lockstep_resolver, unpack_run)
 
 #: The oracle's committed curves: ``<env>/ours/seed<N>/eval/return.csv`` (``benchmarks/learner_vs_sb3.py``).
 ORACLE_CURVES = ROOT / "benchmarks" / "results" / "learner_vs_sb3" / "curves"
@@ -432,17 +433,34 @@ def report(args: argparse.Namespace) -> None:
 
 def pack(args) -> None:
     """Light copies of the run folders (no replay buffer) under ``--into``, to commit: the runs go on
-    from them next session when the machine's run folders are gone (``unpack``)."""
-    into = Path(args.into)
-    for (variant, model), seeds in sorted(_runs(Path(args.out), args.env).items()):
+    from them next session when the machine's run folders are gone (``unpack``). A lock-step group's
+    folder is packed with its seeds' folders as members (``pack_run(members=...)``)."""
+    into, out = Path(args.into), Path(args.out)
+    grouped = set()  # lock-step seeds' folders, packed with their group's: it holds their one checkpoint
+    for variant in VARIANTS:
+        for group in sorted((out / variant / args.env).glob("*_lockstep_seeds*")):
+            if checkpoint_frames(group) is None:
+                continue
+            register_lockstep_resolver()  # a lock-step config may name folders with ${join:...}
+            members = lockstep_seed_dirs(load_run_config(group, resolve=True), group)
+            dest = pack_run(group, into / variant / args.env / group.name, members=[m for m in members if m.is_dir()])
+            grouped.update(m.resolve() for m in members)
+            print(f"{variant} {group.name}: checkpoint at {checkpoint_frames(dest)} frames, with "
+                  f"{', '.join(m.name for m in members)}, {_size_mib(dest):.1f} MiB in {dest}")
+    for (variant, model), seeds in sorted(_runs(out, args.env).items()):
         for seed, run in sorted(seeds.items()):
-            if checkpoint_frames(run) is None:  # a lock-step seed's folder: its group's folder holds the checkpoint
-                print(f"{variant} {model} seed {seed}: no checkpoint in {run}, not packed")
+            if run.resolve() in grouped:
+                continue
+            if checkpoint_frames(run) is None:
+                print(f"{variant} {model} seed {seed}: no checkpoint in {run} (nor a group's beside it), not packed")
                 continue
             dest = pack_run(run, into / variant / args.env / run.name)
-            size = sum(f.stat().st_size for f in dest.rglob("*") if f.is_file())
             print(f"{variant} {model} seed {seed}: checkpoint at {checkpoint_frames(dest)} frames, "
-                  f"{size / 2**20:.1f} MiB in {dest}")
+                  f"{_size_mib(dest):.1f} MiB in {dest}")
+
+
+def _size_mib(folder: Path) -> float:
+    return sum(f.stat().st_size for f in folder.rglob("*") if f.is_file()) / 2**20
 
 
 def unpack(args) -> None:

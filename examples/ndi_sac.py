@@ -34,6 +34,7 @@ from torchrl_ndi.training import (
     density_from_config,
     diagnose_ndi_reward,
     fit_bc,
+    learning_starts,
     make_collector,
     make_run_logger,
     mi_critic_from_config,
@@ -117,8 +118,8 @@ def main(cfg: DictConfig) -> float:
     # a light checkpoint (torchrl_ndi.training.pack_run: a run kept in a repository) has no replay buffer
     frames = resume_frames(checkpointer, stateful, resume=cfg.checkpoint.resume, env=train_env, seed=cfg.seed,
                            optional={"replay_buffer"})
-    refill = frames > 0 and len(replay_buffer) == 0  # then the restored policy refills it before any update
-    learning_starts = frames + cfg.sac.init_random_frames if refill else cfg.sac.init_random_frames
+    # without it, the restored policy refills it before any update
+    starts = learning_starts(frames, len(replay_buffer), init_random_frames=cfg.sac.init_random_frames)
     logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True),
                              resume_step=frames or None)  # no step logged twice
 
@@ -128,7 +129,7 @@ def main(cfg: DictConfig) -> float:
                                init_random_frames=cfg.sac.init_random_frames, device=device,
                                lean_policy=cfg.sac.lean_policy,
                                random_warmup=cfg.bc_pretrain.epochs == 0)  # a BC-pretrained actor collects it
-    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=learning_starts)
+    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=starts)
     bar = progress_bar(total=total, initial=frames, desc="NDI-SAC", disable=not cfg.progress)
     recorder = RunRecorder(evaluator=evaluator, logger=logger, checkpointer=checkpointer, stateful=stateful,
                            eval_interval=cfg.eval.interval, checkpoint_interval=cfg.checkpoint.interval,

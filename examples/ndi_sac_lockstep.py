@@ -41,6 +41,7 @@ from torchrl_ndi.training import (
     mi_critic_from_config,
     ndi_reward_from_config,
     progress_bar,
+    learning_starts,
     resume_lockstep_frames,
     seed_evaluators,
     register_lockstep_resolver,
@@ -105,12 +106,16 @@ def main(cfg: DictConfig) -> list[float]:
     stateful = {**agent.checkpoint_objects(replay_buffer, run.dir / "replay_buffer"),
                 **{f"critic_seed{seed}": critic for seed, critic in zip(seeds, critics)},
                 **{f"evaluator_seed{seed}": evaluator for seed, evaluator in zip(seeds, evaluators)}}
-    frames = resume_lockstep_frames(checkpointer, stateful, resume=cfg.checkpoint.resume)  # per seed
+    # a light checkpoint (torchrl_ndi.training.pack_run with the seeds' folders as members) has no replay buffer
+    frames = resume_lockstep_frames(checkpointer, stateful, resume=cfg.checkpoint.resume,
+                                    optional={"replay_buffer"})  # per seed
+    # without it, the restored policies refill it before any update
+    starts = learning_starts(frames, len(replay_buffer), init_random_frames=cfg.sac.init_random_frames)
 
     total = cfg.sac.total_frames
     collector = make_lockstep_collector(cfg.env.name, agent.policy, seeds=seeds, frames_done=frames, total_frames=total,
                                         frames_per_batch=cfg.sac.frames_per_batch, device=device)
-    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=cfg.sac.init_random_frames)
+    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=starts)
     bar = progress_bar(total=total, initial=frames, desc=f"NDI-SAC x{k}", disable=not cfg.progress)
     recorder = LockstepRecorder(agent=agent, run=run, evaluators=evaluators, logger_backend=cfg.logger.backend,
                                 checkpointer=checkpointer, stateful=stateful, eval_interval=cfg.eval.interval,

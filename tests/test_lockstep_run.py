@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -110,6 +111,47 @@ def test_ndi_lockstep_seeds_have_their_own_density_reward_and_folder(tmp_path):
     # two seeds, two demonstrations subsets and fits: the density models differ
     first, second = (d["state_dict"] for d in densities)
     assert any(not torch.equal(first[key], second[key]) for key in first)
+
+
+def test_an_ndi_lockstep_group_packed_without_its_buffer_resumes_with_its_seeds_folders(tmp_path):
+    # a lock-step group kept in a repository between sessions: its folder without the replay buffer, and its
+    # seeds' folders (logs, densities, best policies) with it (benchmarks/ndi_hopper.py pack)
+    from torchrl_ndi.training import (checkpoint_frames, load_run_config, lockstep_seed_dirs, pack_run,
+                                      register_lockstep_resolver, unpack_run)
+
+    args = ["lockstep.seeds=[0,1]", "sac.init_random_frames=200", "eval.interval=300", "checkpoint.interval=300",
+            "density.epochs=5", "density.min_updates=0", "logger.exp_name=light"]
+    _run_ndi(tmp_path / "runs", *args, "sac.total_frames=600")
+    group = tmp_path / "runs" / "light" / POINT_REACH_ID / "made_lockstep_seeds0-1"
+    with pytest.raises(ValueError, match="resolve=True"):
+        lockstep_seed_dirs(load_run_config(group), group)  # "${density.model}_seed{seed}" unresolved
+    register_lockstep_resolver()
+    members = lockstep_seed_dirs(load_run_config(group, resolve=True), group)
+    assert [m.name for m in members] == ["made_seed0", "made_seed1"] and all(m.is_dir() for m in members)
+    shutil.copytree(group, group.parent / "copy", ignore=shutil.ignore_patterns("replay_buffer"))
+    with pytest.raises(ValueError, match="has a checkpoint of its own"):  # a run of its own, not a member
+        pack_run(group, tmp_path / "bad", members=[group.parent / "copy"])
+    with pytest.raises(ValueError, match="not a folder beside"):  # unpack_run could not put it back
+        pack_run(group, tmp_path / "bad", members=[tmp_path])
+    shutil.rmtree(group.parent / "copy")
+    packed = pack_run(group, tmp_path / "repo" / group.name, members=members)
+    assert not (packed / "replay_buffer").exists()
+    assert (packed / "members" / "made_seed1" / "best_policy.pt").exists()
+    (tmp_path / "runs").rename(tmp_path / "gone")  # the machine's disk did not last
+    unpack_run(packed, group)
+    assert checkpoint_frames(group) == 600 and all((m / "density.pt").exists() for m in members)
+    proc = _run_ndi(tmp_path / "runs", *args, "sac.total_frames=900")
+    assert "has no ['replay_buffer']: left as they are" in proc.stderr + proc.stdout
+    ckpt = torch.load(group / "checkpoint.pt", weights_only=True)
+    # the buffer holds only what the restored policies collected after the resume (300 frames of each seed)
+    assert ckpt["counters"]["frames"] == 900 and ckpt["objects"]["replay_buffer"]["size"] == 2 * 300
+    for member in members:
+        rows = (member / "logs" / "scalars" / "eval" / "return.csv").read_text().split()
+        assert [int(r.split(",")[0]) for r in rows] == [300, 600, 900]  # the seed's history, then on from it
+        # no update before the refill's 200 frames: the actor's loss is logged again only from 800 frames on
+        steps = [int(float(r.split(",")[0])) for r in
+                 (member / "logs" / "scalars" / "train" / "loss_actor.csv").read_text().split()]
+        assert max(s for s in steps if s <= 600) == 600 and min(s for s in steps if s > 600) == 800
 
 
 @pytest.mark.slow

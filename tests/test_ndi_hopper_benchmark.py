@@ -112,3 +112,32 @@ def test_pack_keeps_each_run_without_its_replay_buffer_and_unpack_never_goes_bac
     restored = runs / row / "Hopper-v5" / "made_seed1"
     assert checkpoint_frames(restored) == 20000 and (restored / "reward_diagnostic.md").exists()
     assert "replay_buffer" not in torch.load(restored / "checkpoint.pt", weights_only=True)["objects"]
+
+
+def test_pack_keeps_a_lockstep_group_with_its_seeds_folders(tmp_path, capsys):
+    import torch
+
+    from torchrl_ndi.training import Checkpointer, checkpoint_frames
+
+    row = "expert-replay+off-support-relative+lockstep"
+    runs, light = tmp_path / "runs", tmp_path / "light"
+    task = runs / row / "Hopper-v5"
+    group = task / "made_lockstep_seeds0-1"
+    Checkpointer(group / "checkpoint.pt").save({"net": torch.nn.Linear(2, 2), "replay_buffer": torch.nn.Linear(9, 9)},
+                                               frames=20000)
+    (group / ".hydra").mkdir()
+    # as Hydra writes it: the seed folders' names still to be resolved
+    (group / ".hydra" / "config.yaml").write_text("density:\n  model: made\nlockstep:\n  seeds: [0, 1]\n"
+                                                  "  seed_dir: ${density.model}_seed{seed}\n")
+    for seed in (0, 1):
+        _fake_run(task / f"made_seed{seed}", {10000: 1000.0, 20000: 2000.0})  # its logs, no checkpoint
+    ndi_hopper.main(["pack", str(runs), "--into", str(light)])
+    out = capsys.readouterr().out
+    assert "made_lockstep_seeds0-1: checkpoint at 20000 frames, with made_seed0, made_seed1" in out
+    assert "not packed" not in out  # the seeds' folders went with their group's
+    shutil.rmtree(runs)
+    ndi_hopper.main(["unpack", str(runs), "--into", str(light)])
+    assert checkpoint_frames(group) == 20000
+    for seed in (0, 1):
+        assert (task / f"made_seed{seed}" / "logs" / "scalars" / "eval" / "return.csv").read_text() == \
+            "10000,1000.0\n20000,2000.0\n"

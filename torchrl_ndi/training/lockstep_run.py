@@ -16,7 +16,7 @@ from torchrl_ndi.envs import episode_limit
 from torchrl_ndi.training.config_checks import check_config
 from torchrl_ndi.training.run_folder import RunFolder
 
-__all__ = ["LockstepRunStart", "register_lockstep_resolver", "start_lockstep_run", "seed_config"]
+__all__ = ["LockstepRunStart", "lockstep_seed_dirs", "register_lockstep_resolver", "start_lockstep_run", "seed_config"]
 
 
 def _join_seeds(values: Sequence[Any]) -> str:
@@ -87,6 +87,23 @@ class LockstepRunStart:
             folder.release()
 
 
+def lockstep_seed_dirs(config: Mapping[str, Any], run_dir: str | os.PathLike) -> list[Path]:
+    """The seed folders of the lock-step group at ``run_dir`` under ``config``: beside ``run_dir``, one per
+    ``config["lockstep"]["seeds"]``, named by ``config["lockstep"]["seed_dir"]`` (default ``"seed{seed}"``).
+
+    Examples:
+        >>> from torchrl_ndi.training import lockstep_seed_dirs
+        >>> cfg = {"lockstep": {"seeds": [0, 2], "seed_dir": "made_seed{seed}"}}
+        >>> [p.as_posix() for p in lockstep_seed_dirs(cfg, "runs/row/made_lockstep_seeds0-2")]
+        ['runs/row/made_seed0', 'runs/row/made_seed2']
+    """
+    seed_dir = str(config["lockstep"].get("seed_dir", "seed{seed}"))
+    if "${" in seed_dir:
+        raise ValueError(f"lockstep.seed_dir is not resolved ({seed_dir!r}): pass a resolved config, e.g. "
+                         "load_run_config(run_dir, resolve=True) after register_lockstep_resolver().")
+    return [Path(run_dir).parent / seed_dir.format(seed=int(seed)) for seed in config["lockstep"]["seeds"]]
+
+
 def start_lockstep_run(config: Mapping[str, Any], *, run_dir: str | os.PathLike, job_name: str | None = None,
                        overrides: Sequence[str] = ()) -> LockstepRunStart:
     """:func:`~torchrl_ndi.training.start_run` for ``config["lockstep"]["seeds"]`` trained in one process.
@@ -101,7 +118,6 @@ def start_lockstep_run(config: Mapping[str, Any], *, run_dir: str | os.PathLike,
     """
     check_config(config, exit_on_error=True)
     seeds = [int(s) for s in config["lockstep"]["seeds"]]
-    seed_dir = str(config["lockstep"].get("seed_dir", "seed{seed}"))
     env = config["env"]
     max_steps = episode_limit(env["name"], env.get("max_episode_steps"))
     allow_change = bool(config.get("checkpoint", {}).get("allow_config_change", False))
@@ -109,9 +125,8 @@ def start_lockstep_run(config: Mapping[str, Any], *, run_dir: str | os.PathLike,
     folder = RunFolder.claim(run_dir, config, allow_config_change=allow_change)
     seed_dirs, seed_folders, seed_configs = [], [], []
     try:
-        for seed in seeds:
+        for seed, path in zip(seeds, lockstep_seed_dirs(config, run_dir)):
             cfg = seed_config(config, seed)
-            path = run_dir.parent / seed_dir.format(seed=seed)
             seed_folders.append(RunFolder.claim(path, cfg, allow_config_change=allow_change))
             # the resolved config where Hydra leaves a single run's, for load_policy and the sweep reports
             atomic_write_text(OmegaConf.to_yaml(OmegaConf.create(cfg)), path / ".hydra" / "config.yaml")

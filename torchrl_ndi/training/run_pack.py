@@ -6,8 +6,11 @@ it heavy (tens of MB to GB); everything else, the networks, optimisers, density,
 logs, is a few MB. :func:`pack_run` writes that rest, with the checkpoint's light copy
 (:meth:`~torchrl_ndi.training.Checkpointer.copy_without` the replay buffer), and
 :func:`unpack_run` puts it back where a training script resumes from it. A script that accepts a
-light checkpoint (``examples/ndi_sac.py``) refills the buffer with the restored policy before its
-updates go on, so the resumed run is repeatable but not the one an uninterrupted run would be.
+light checkpoint (``examples/ndi_sac.py``, ``examples/ndi_sac_lockstep.py``) refills the buffer with
+the restored policy before its updates go on, so the resumed run is repeatable but not the one an
+uninterrupted run would be. A lock-step group (issue 20) keeps its one checkpoint in the group's
+folder and each seed's logs, density and policies in a folder beside it: ``members`` packs those
+with it, and :func:`unpack_run` puts them back beside the group's.
 """
 from __future__ import annotations
 
@@ -36,6 +39,8 @@ LIGHT_OMITS: frozenset[str] = frozenset({"replay_buffer"})
 #: The file that marks a packed folder, with the frames of its checkpoint and where it came from.
 PACK_FILE = "packed.json"
 CHECKPOINT = "checkpoint.pt"
+#: Inside a pack, the folder that holds the run's member folders (a lock-step group's seed folders).
+MEMBERS = "members"
 
 
 def checkpoint_frames(run_dir: str | os.PathLike) -> int | None:
@@ -79,23 +84,27 @@ def _write_dir(dest: Path, fill: Callable[[Path], None]) -> None:
 
 
 def pack_run(run_dir: str | os.PathLike, dest: str | os.PathLike, *,
-             exclude: Iterable[str] = PACK_EXCLUDE) -> Path:
+             exclude: Iterable[str] = PACK_EXCLUDE, members: Iterable[str | os.PathLike] = ()) -> Path:
     """Writes a light copy of a run folder to ``dest`` (replaced whole if it exists); returns ``dest``.
 
     The copy holds every file of the run folder except those named in ``exclude`` (the replay
     buffer's blocks and the lock), with its checkpoint written without the replay buffer, and a
-    ``packed.json`` naming the checkpoint's frames and the source folder. Pack a stopped run: a
-    running one may be writing a log line or its next checkpoint while the copy is made.
+    ``packed.json`` naming the checkpoint's frames, the source folder and the members. Pack a
+    stopped run: a running one may be writing a log line or its next checkpoint while the copy is made.
 
     Args:
         run_dir: a run folder with a ``checkpoint.pt``.
         dest: the light copy's folder.
 
     Keyword Args:
-        exclude: names of files or folders in ``run_dir`` left out.
+        exclude: names of files or folders in ``run_dir`` (and in each member) left out.
+        members: folders beside ``run_dir`` that belong to its run and hold no checkpoint of their
+            own: a lock-step group's seed folders (``examples/ndi_sac_lockstep.py``). Each is copied
+            under ``members/<its name>`` in the pack.
 
     Raises:
-        FileNotFoundError: ``run_dir`` has no checkpoint.
+        FileNotFoundError: ``run_dir`` has no checkpoint, or a member is not a folder.
+        ValueError: a member is not beside ``run_dir``, or has a checkpoint of its own (pack it as a run).
 
     Examples:
         >>> import tempfile, torch
@@ -116,12 +125,24 @@ def pack_run(run_dir: str | os.PathLike, dest: str | os.PathLike, *,
     frames = checkpoint_frames(src)
     if frames is None:
         raise FileNotFoundError(f"{src} has no {CHECKPOINT} to pack: pack a run folder after its first checkpoint.")
+    member_dirs = [Path(m) for m in members]
+    for member in member_dirs:
+        if not member.is_dir():
+            raise FileNotFoundError(f"member {member} of {src} is not a folder.")
+        if member.resolve().parent != src.resolve().parent or member.resolve() == src.resolve():
+            raise ValueError(f"member {member} is not a folder beside {src}: unpack_run puts members back beside "
+                             "the run folder, so only those can be packed with it.")
+        if checkpoint_frames(member) is not None:
+            raise ValueError(f"member {member} has a checkpoint of its own: pack it as a run of its own.")
 
     def fill(tmp: Path) -> None:
         _copy_tree(src, tmp, exclude)
         Checkpointer(src / CHECKPOINT).copy_without(tmp / CHECKPOINT, LIGHT_OMITS)
-        atomic_write_text(json.dumps({"frames": frames, "source": str(src.resolve()),
-                                      "omitted": sorted(LIGHT_OMITS)}, indent=1) + "\n", tmp / PACK_FILE)
+        for member in member_dirs:
+            (tmp / MEMBERS / member.name).mkdir(parents=True)
+            _copy_tree(member, tmp / MEMBERS / member.name, exclude)
+        atomic_write_text(json.dumps({"frames": frames, "source": str(src.resolve()), "omitted": sorted(LIGHT_OMITS),
+                                      "members": [m.name for m in member_dirs]}, indent=1) + "\n", tmp / PACK_FILE)
 
     _write_dir(dest, fill)
     log.info("packed %s (checkpoint at %d frames) into %s", src, frames, dest)
@@ -133,7 +154,9 @@ def unpack_run(packed_dir: str | os.PathLike, run_dir: str | os.PathLike, *, ove
 
     The run then resumes from the light checkpoint when its script accepts one. An existing
     ``run_dir`` is replaced only with ``overwrite=True``, and never when its own checkpoint is at
-    least as far as the pack's (that would throw away steps the pack does not have).
+    least as far as the pack's (that would throw away steps the pack does not have). The pack's
+    members (``pack_run(members=...)``) go back beside ``run_dir``, each replacing a folder of its
+    name there under the same rule as ``run_dir``'s.
 
     Args:
         packed_dir: a folder written by :func:`pack_run`.
@@ -150,7 +173,9 @@ def unpack_run(packed_dir: str | os.PathLike, run_dir: str | os.PathLike, *, ove
     if not (packed / PACK_FILE).is_file() or not (packed / CHECKPOINT).is_file():
         raise FileNotFoundError(f"{packed} is not a packed run folder (no {PACK_FILE} or {CHECKPOINT}); "
                                 "write one with pack_run.")
-    frames = int(json.loads((packed / PACK_FILE).read_text())["frames"])
+    record = json.loads((packed / PACK_FILE).read_text())
+    frames = int(record["frames"])
+    members = list(record.get("members", []))  # packs written before members existed have none
     if target.exists():
         there = checkpoint_frames(target)
         if there is not None and there >= frames:
@@ -160,10 +185,17 @@ def unpack_run(packed_dir: str | os.PathLike, run_dir: str | os.PathLike, *, ove
             raise FileExistsError(f"{target} exists (checkpoint at {there} frames, the pack's at {frames}); pass "
                                   "overwrite=True to replace it with the pack.")
 
+    for name in members:
+        if (target.parent / name).exists() and not target.exists() and not overwrite:
+            raise FileExistsError(f"{target.parent / name} exists, a member of the pack; pass overwrite=True to "
+                                  "replace it with the pack's copy.")
+
     def fill(tmp: Path) -> None:
-        _copy_tree(packed, tmp, (PACK_FILE,))
+        _copy_tree(packed, tmp, (PACK_FILE, MEMBERS))
         shutil.copy2(packed / CHECKPOINT, tmp / CHECKPOINT)
 
+    for name in members:  # the members first: a group folder never resumes without its seeds' folders
+        _write_dir(target.parent / name, lambda tmp, name=name: _copy_tree(packed / MEMBERS / name, tmp, ()))
     _write_dir(target, fill)
     log.info("unpacked %s (light checkpoint at %d frames) into %s", packed, frames, target)
     return target

@@ -16,7 +16,7 @@ from torchrl_ndi.envs import make_lockstep_env
 from torchrl_ndi.training.checkpoint import Checkpointer
 from torchrl_ndi.training.run_folder import flatten_config
 
-__all__ = ["resume_frames", "resume_lockstep_frames", "make_run_logger", "make_collector", "make_lockstep_collector", "cut_csv_logs"]
+__all__ = ["resume_frames", "resume_lockstep_frames", "learning_starts", "make_run_logger", "make_collector", "make_lockstep_collector", "cut_csv_logs"]
 
 log = logging.getLogger(__name__)
 
@@ -38,15 +38,36 @@ def resume_frames(checkpointer: Checkpointer, stateful: dict, *, resume: bool, e
     return frames
 
 
-def resume_lockstep_frames(checkpointer: Checkpointer, stateful: dict, *, resume: bool) -> int:
+def resume_lockstep_frames(checkpointer: Checkpointer, stateful: dict, *, resume: bool,
+                           optional: Collection[str] = ()) -> int:
     """:func:`resume_frames` for a lock-step group: restores ``stateful`` when asked and a checkpoint
     exists; returns the frames per seed done. The env copies are seeded afterwards, with
-    ``seed + frames`` each (:func:`make_lockstep_collector`)."""
+    ``seed + frames`` each (:func:`make_lockstep_collector`). Names in ``optional`` may be missing
+    from the checkpoint, as for :func:`resume_frames` (a light copy's ``"replay_buffer"``)."""
     if not (resume and checkpointer.exists()):
         return 0
-    frames = int(checkpointer.restore(stateful)["frames"])
+    frames = int(checkpointer.restore(stateful, optional=frozenset(optional))["frames"])
     log.info("resumed the lock-step seeds from %s at %d frames each", checkpointer.path, frames)
     return frames
+
+
+def learning_starts(frames: int, buffered: int, *, init_random_frames: int) -> int:
+    """The frame count from which a run's updates start (``UpdateSchedule(init_random_frames=...)``).
+
+    A fresh run, or one resumed with its replay buffer, starts at ``init_random_frames``. One resumed
+    at ``frames > 0`` with an empty buffer (a light copy, :func:`~torchrl_ndi.training.pack_run`)
+    first collects ``init_random_frames`` more with its restored policy, so no update samples from an
+    empty or tiny buffer.
+
+    Examples:
+        >>> from torchrl_ndi.training import learning_starts
+        >>> learning_starts(0, 0, init_random_frames=1000), learning_starts(50_000, 0, init_random_frames=1000)
+        (1000, 51000)
+    """
+    if frames < 0 or buffered < 0 or init_random_frames < 0:
+        raise ValueError(f"frames, buffered and init_random_frames must be >= 0, got {frames}, {buffered}, "
+                         f"{init_random_frames}.")
+    return frames + init_random_frames if frames > 0 and buffered == 0 else init_random_frames
 
 
 def cut_csv_logs(log_dir: str | Path, *, resume_step: int | None) -> int:
