@@ -130,3 +130,15 @@ def test_a_write_killed_midway_leaves_the_old_file_and_its_temporary_is_cleaned(
     atomic_torch_save({"a": 2}, target)
     assert not list(tmp_path.glob(".checkpoint.pt.*.tmp"))
     assert torch.load(target, weights_only=True) == {"a": 2}
+
+
+def test_atomic_write_text_refuses_its_arguments_swapped(tmp_path):
+    from torchrl_ndi.atomic_io import atomic_write_text
+
+    target = tmp_path / "report.md"
+    with pytest.raises(TypeError, match="takes the text first"):
+        atomic_write_text(target, "# report\n")
+    with pytest.raises(ValueError, match="arguments look swapped"):
+        atomic_write_text(str(target), "# report\nline two\n")
+    assert not target.exists() and not list(tmp_path.iterdir())  # nothing written either way
+    assert atomic_write_text("# report\n", target).read_text() == "# report\n"

@@ -82,5 +82,22 @@ def atomic_torch_save(obj: Any, path: str | os.PathLike) -> Path:
 
 
 def atomic_write_text(text: str, path: str | os.PathLike) -> Path:
-    """Writes ``text`` (UTF-8) to ``path`` atomically. Returns the path."""
+    """Writes ``text`` (UTF-8) to ``path`` atomically. Returns the path.
+
+    The text comes first (``torch.save``'s order, not ``Path.write_text``'s receiver): a ``text`` that
+    is not a string, or a ``path`` with a line break in it, is refused as the two swapped.
+
+    Examples:
+        >>> import tempfile
+        >>> from pathlib import Path
+        >>> from torchrl_ndi.atomic_io import atomic_write_text
+        >>> atomic_write_text("a\\nb\\n", Path(tempfile.mkdtemp()) / "x.txt").read_text()
+        'a\\nb\\n'
+    """
+    if not isinstance(text, str):
+        raise TypeError(f"atomic_write_text(text, path) takes the text first; got a {type(text).__name__} for the "
+                        f"text ({text!r}).")
+    if "\n" in os.fspath(path):
+        raise ValueError("atomic_write_text(text, path): the path has a line break in it, so the arguments look "
+                         f"swapped (path starts {os.fspath(path)[:40]!r}); the text comes first.")
     return _atomic_write(path, lambda f: f.write(text.encode("utf-8")))
