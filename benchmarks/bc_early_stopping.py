@@ -56,8 +56,7 @@ def fit_and_score(env_id: str, seed: int, rule: dict, *, episodes: int, epochs: 
     start = time.perf_counter()
     fit = fit_bc(actor, demos, epochs=epochs, seed=seed, progress=False, **rule)
     seconds = time.perf_counter() - start
-    n_train = demos.shape[0] - int(demos.shape[0] * 0.1)
-    steps = len(fit.train_loss) * -(-n_train // 256)
+    steps = fit.updates
     result = evaluate_policy(env, actor, num_episodes=episodes, max_steps=episode_limit(env_id, None))
     ref = reference_returns(env_id)
     score = normalized_score(torch.tensor([result.mean_return]), random_return=ref.random_mean,

@@ -10,7 +10,14 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
+from torchrl_ndi.sweeps.report import read_scalar_csv
+
 SCALARS = Path("logs") / "scalars"
+
+
+def read_curve(folder: Path, name: str) -> dict[int, float]:
+    """``{step: value}`` of one scalar copied into a results folder (``folder/<name>``)."""
+    return dict(zip(*read_scalar_csv(folder / name)))
 
 
 def copy_run_curves(run: Path, dest: Path, scalars: tuple[str, ...], extra_files: tuple[str, ...] = ()) -> bool:

@@ -32,7 +32,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from committed_curves import SCALARS, copy_run_curves  # noqa: E402
+from committed_curves import SCALARS, copy_run_curves, read_curve  # noqa: E402
 from sac_throughput import report_header  # noqa: E402
 
 from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
@@ -118,11 +118,6 @@ def run_sb3(args: argparse.Namespace, folder: Path) -> None:
             os.replace(folder / "model.tmp.zip", model_path)
             os.replace(folder / "buffer.tmp.pkl", buffer_path)
             atomic_write_text(json.dumps(state), state_path)  # last: it says the two above are complete
-
-
-def read_curve(folder: Path, name: str) -> dict[int, float]:
-    """``{step: value}`` of one scalar copied into a results folder (``folder/<name>``)."""
-    return dict(zip(*read_scalar_csv(folder / name)))
 
 
 def report(args: argparse.Namespace) -> None:

@@ -32,7 +32,7 @@ import gymnasium as gym
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
-from committed_curves import copy_run_curves  # noqa: E402
+from committed_curves import copy_run_curves, read_curve  # noqa: E402
 from sac_throughput import report_header  # noqa: E402
 
 from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
@@ -286,8 +286,7 @@ def oracle_curves(env: str) -> dict[int, dict[int, float]]:
     found = {}
     for d in sorted((ORACLE_CURVES / env / "ours").glob("seed*")):
         if (d / "eval" / "return.csv").exists() and d.name[4:].isdigit():
-            steps, values = read_scalar_csv(d / "eval" / "return.csv")
-            found[int(d.name[4:])] = dict(zip(steps, values))
+            found[int(d.name[4:])] = read_curve(d / "eval", "return.csv")
     return found
 
 

@@ -59,7 +59,8 @@ def test_min_updates_keeps_early_stopping_from_ending_a_short_demonstrations_fit
         result = fit_bc(actor, demos, epochs=1000, patience=20, min_updates=min_updates, seed=2, progress=False)
         returns[min_updates] = evaluate_policy(env, actor, num_episodes=5, max_steps=50).mean_return
         if min_updates:
-            assert len(result.train_loss) >= min_updates and result.best_epoch > 20, result  # one step an epoch
+            assert result.updates == len(result.train_loss) >= min_updates, result  # one step an epoch
+            assert result.best_epoch > 20, result
         else:
             assert result.stopped_early and result.best_epoch == 0, result
     assert returns[0] < random.returns.max() < returns[400], (returns, random.returns)
@@ -69,9 +70,9 @@ def test_min_updates_raises_too_few_epochs_and_rejects_a_negative_budget():
     env = make_env(POINT_REACH_ID)
     demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=2, seed=0)  # 90 training pairs: 1 step an epoch
     result = fit_bc(_actor(demos, env), demos, epochs=5, patience=None, min_updates=30, seed=0, progress=False)
-    assert len(result.train_loss) == 30
+    assert len(result.train_loss) == 30 and result.updates == 30
     result = fit_bc(_actor(demos, env), demos, epochs=5, patience=None, min_updates=3, seed=0, progress=False)
-    assert len(result.train_loss) == 5  # enough epochs already: min_updates only ever adds
+    assert len(result.train_loss) == 5 and result.updates == 5  # enough epochs already: min_updates only ever adds
     with pytest.raises(ValueError, match="min_updates must be >= 0"):
         fit_bc(_actor(demos, env), demos, epochs=5, min_updates=-1, progress=False)
 

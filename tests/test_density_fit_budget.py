@@ -24,6 +24,7 @@ def test_min_updates_raises_the_epochs_only_where_they_fall_short(pairs, epochs)
     result = fit_density(DensityNLLLoss(MADE(2, 1, hidden_sizes=(8, 8))), _pairs(pairs), epochs=epochs,
                          min_updates=60 if pairs == 50 else 30, progress=False)
     assert len(result.train_loss) == (60 if pairs == 50 else epochs)
+    assert result.updates == (60 if pairs == 50 else epochs * 8)  # counted optimizer steps, not inferred
 
 
 def test_min_updates_rejects_a_negative_budget():

@@ -26,12 +26,14 @@ class FitResult:
         validation_loss: validation loss per epoch (empty without a validation split).
         best_epoch: the epoch whose weights were kept (lowest validation loss, or the last).
         stopped_early: ``True`` when ``patience`` ended the fit before ``epochs``.
+        updates: gradient steps taken (optimizer steps over all epochs run).
     """
 
     train_loss: list[float] = field(default_factory=list)
     validation_loss: list[float] = field(default_factory=list)
     best_epoch: int = -1
     stopped_early: bool = False
+    updates: int = 0
 
 
 def _total_loss(loss_module: nn.Module, batch: TensorDictBase) -> torch.Tensor:
@@ -114,6 +116,7 @@ def fit_loss_module(
                 optimizer.zero_grad(set_to_none=True)
                 loss.backward()
                 optimizer.step()
+                result.updates += 1
                 total += loss.item() * batch.shape[0]
                 count += batch.shape[0]
             result.train_loss.append(total / count)
