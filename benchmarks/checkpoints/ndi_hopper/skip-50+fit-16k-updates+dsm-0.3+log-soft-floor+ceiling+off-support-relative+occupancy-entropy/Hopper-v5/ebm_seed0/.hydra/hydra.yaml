@@ -149,12 +149,12 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /root/snap33
+    cwd: /root/snap34
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /root/snap33/examples/config
+    - path: /root/snap34/examples/config
       schema: file
       provider: main
     - path: ''
