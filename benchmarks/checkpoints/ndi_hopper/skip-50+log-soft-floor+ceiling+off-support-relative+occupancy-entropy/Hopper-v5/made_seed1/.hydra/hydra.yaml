@@ -147,12 +147,12 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /root/snap32
+    cwd: /root/snap35
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /root/snap32/examples/config
+    - path: /root/snap35/examples/config
       schema: file
       provider: main
     - path: ''
