@@ -172,6 +172,13 @@ VARIANTS["skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"
 VARIANTS["skip-50+fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"] = [
     *VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"],
     "demonstrations.skip_first_steps=50"]
+# Table 7's too-large MI weight on plain NDI, now that a plain row hops (the MADE skip row above: 0.67-0.72 at
+# 300k at the paper's 0.005): lambda_f = 0.1 with the default fixed kernel critic, whose r_f moves the reward by
+# about 0.07 a step at that weight, and with the tight adaptive critic, 0.52 a step (benchmarks/results/mi_scale.md)
+_SKIP_MADE = "skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"
+VARIANTS[_SKIP_MADE + "+lambda-f-0.1"] = [*VARIANTS[_SKIP_MADE], "reward.lambda_f=0.1"]
+VARIANTS[_SKIP_MADE + "+adaptive-critic+lambda-f-0.1"] = [*VARIANTS[_SKIP_MADE], "reward.critic=adaptive",
+                                                          "reward.lambda_f=0.1"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
 # it the same way, and the pair of rows is the lock-step equivalence check on Hopper
