@@ -15,6 +15,7 @@ from torchrl_ndi.metrics import (
     interquartile_mean,
     iqm_with_ci,
     normalized_score,
+    evaluations_held,
     policy_kl,
     steps_to_threshold,
 )
@@ -65,6 +66,11 @@ def test_normalised_score_and_steps_to_threshold():
     assert steps_to_threshold([1, 2, 3], [0.0, 0.1, 0.2], threshold=1.0) is None
     with pytest.raises(ValueError, match="increasing"):
         steps_to_threshold([2, 1], [0.0, 1.0], threshold=0.5)
+    # held: from the first crossing (step 2) on, steps 2 and 4 stay at the level, step 3 falls back
+    assert evaluations_held([1, 2, 3, 4], [0.0, 1.0, 0.4, 1.2], threshold=1.0) == (2, 3)
+    assert evaluations_held([1, 2, 3], [0.0, 0.1, 0.2], threshold=1.0) == (0, 0)
+    with pytest.raises(ValueError, match="differ in length"):
+        evaluations_held([1, 2], [0.0], threshold=1.0)
 
 
 def test_iqm_and_stratified_bootstrap():

@@ -92,6 +92,15 @@ def test_report_tables_match_a_hand_computation(tmp_path):
     assert rows["ndi"]["steps_to_threshold"] == "2500 (2 of 2)"  # seed 0 at 2000, seed 1 at 3000
     assert rows["gail"]["steps_to_threshold"] == "not reached (0 of 1)" and rows["gail"]["seeds"] == "1"
     assert float(rows["ndi"]["minutes_per_run_median"]) == pytest.approx(2.0)  # median of 1 and 3 minutes
+    seeds = {(r["method"], r["seed"]): r for r in csv.DictReader((tmp_path / "seeds.csv").open())}
+    assert set(seeds) == {("ndi", "0"), ("ndi", "1"), ("gail", "0")}  # finished runs only
+    # seed 0 crossed 0.9 at 2000 and fell below it at 3000; seed 1 crossed at its last evaluation
+    assert (seeds["ndi", "0"]["steps to score 0.9"], seeds["ndi", "0"]["held"]) == ("2000", "1 of 2")
+    assert (seeds["ndi", "1"]["steps to score 0.9"], seeds["ndi", "1"]["held"]) == ("3000", "1 of 1")
+    assert (seeds["gail", "0"]["steps to score 0.9"], seeds["gail", "0"]["held"]) == ("not reached", "")
+    assert float(seeds["ndi", "0"]["best return"]) == pytest.approx(at(0.95), abs=0.1)
+    assert float(seeds["ndi", "0"]["final return"]) == pytest.approx(at(0.8), abs=0.1)
+    assert "seeds.md" in report and "| ndi |" in (tmp_path / "seeds.md").read_text()
     assert "gail/torchrl_ndi-PointReach-v0/default/seed1 (pending)" in report
     assert "3 of 4 runs finished" in report and (tmp_path / "curves_torchrl_ndi-PointReach-v0.png").exists()
     assert len(list(csv.reader((tmp_path / "runs.csv").open()))) == 5

@@ -4,7 +4,7 @@ from torchrl_ndi.metrics.density_support import DensitySupportMetrics
 from torchrl_ndi.metrics.imitation_kl import expected_policy_kl, gaussian_kl, policy_kl
 from torchrl_ndi.metrics.random_policy import StandardNormalPolicy
 from torchrl_ndi.metrics.reward_diagnostic import RewardDiagnostic, RewardGroupStatistics, diagnose_reward
-from torchrl_ndi.metrics.sample_efficiency import steps_to_threshold
+from torchrl_ndi.metrics.sample_efficiency import evaluations_held, steps_to_threshold
 from torchrl_ndi.metrics.scores import normalized_score
 from torchrl_ndi.metrics.training_episodes import TrainingEpisodes
 
@@ -22,5 +22,6 @@ __all__ = [
     "iqm_with_ci",
     "normalized_score",
     "policy_kl",
+    "evaluations_held",
     "steps_to_threshold",
 ]

@@ -17,7 +17,7 @@ import torch
 
 from torchrl_ndi.atomic_io import atomic_write_text
 from torchrl_ndi.experts.reference import reference_returns
-from torchrl_ndi.metrics import iqm_with_ci, normalized_score, steps_to_threshold
+from torchrl_ndi.metrics import evaluations_held, iqm_with_ci, normalized_score, steps_to_threshold
 from torchrl_ndi.sweeps.runner import DONE_FILE, FAILED_FILE, SPEC_FILE, read_final_result
 from torchrl_ndi.sweeps.spec import METHOD_SCRIPTS, RunSpec
 
@@ -165,6 +165,11 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
       return first reached ``threshold_fraction`` of the expert's (Table 9; the mean over the
       seeds that reached it, with how many did), and the median wall time of a run (for
       budgeting a sweep; it depends on how many runs shared the machine, ``--parallel``).
+    * ``seeds.md`` / ``seeds.csv``: per finished run (task, method, setting, seed), the env steps
+      to ``threshold_fraction`` of the expert's return, how many of the evaluations from that one on
+      stayed at or above it (:func:`~torchrl_ndi.metrics.evaluations_held`), the best and the final
+      evaluation return: a mean of first crossings hides a seed that touched the level once and fell
+      back, or one that never reached it.
     * the IQM of the normalised scores over tasks and seeds per method and setting, with a 95 %
       stratified-bootstrap CI (rliable's method) when there are at least 2 scores.
     * ``curves_<env>.png``: return against env steps, the mean over seeds and a band from
@@ -235,6 +240,29 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
                             "minutes_per_run_median"],
                            csv_rows), out_dir / "table.csv")
 
+    seed_header = ["task", "method", "setting", "seed", f"steps to score {threshold_fraction:g}", "held",
+                   "best return", "final return"]
+    seed_rows = []
+    for (env, method, setting), runs in sorted(groups.items()):
+        ref = refs[env]
+        for r in sorted(runs, key=lambda run: run.spec.seed):
+            if ref is None or not r.steps:
+                first, held = "n/a", "n/a"
+            else:
+                level = ref.random_mean + threshold_fraction * (ref.expert_mean - ref.random_mean)
+                crossed = steps_to_threshold(r.steps, r.returns, level)
+                kept, after = evaluations_held(r.steps, r.returns, level)
+                first = "not reached" if crossed is None else str(crossed)
+                held = "" if crossed is None else f"{kept} of {after}"
+            seed_rows.append([env, method, setting, str(r.spec.seed), first, held,
+                              f"{max(r.returns):.1f}" if r.returns else "",
+                              "" if r.eval_return is None else f"{r.eval_return:.1f}"])
+    atomic_write_text(_csv(seed_header, seed_rows), out_dir / "seeds.csv")
+    atomic_write_text("\n".join([f"# {title or sweep_dir.name}: per seed", "",
+                                  f"\"held\": evaluations at or above {threshold_fraction:g} of the expert's "
+                                  "normalised score from the first one on, of all evaluations from there.", "",
+                                  _markdown(seed_header, seed_rows)]), out_dir / "seeds.md")
+
     iqm_rows = []
     for (method, setting), per_task in sorted(by_method.items()):
         flat = [s for v in per_task.values() for s in v]
@@ -259,6 +287,7 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
                          for env, ref in refs.items()])]
     lines += ["## IQM of normalised scores (95 % stratified bootstrap CI)", "",
               _markdown(["method", "setting", "tasks", "scores", "IQM [CI]"], iqm_rows)]
+    lines += ["Per seed (steps to the level, evaluations that held it, best and final return): `seeds.md`.", ""]
     if pending:
         lines += ["## Not counted", ""] + [f"- {p}" for p in pending] + [""]
     if plots:
