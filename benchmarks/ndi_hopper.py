@@ -37,6 +37,7 @@ from sac_throughput import report_header  # noqa: E402
 
 from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
 from torchrl_ndi.experts import reference_returns  # noqa: E402
+from torchrl_ndi.metrics import evaluations_held, steps_to_threshold  # noqa: E402
 from torchrl_ndi.sweeps.report import read_scalar_csv  # noqa: E402
 from torchrl_ndi.training import (checkpoint_frames, load_run_config, lockstep_seed_dirs, pack_run,  # noqa: E402
                                   register_lockstep_resolver, unpack_run)
@@ -235,7 +236,19 @@ def _committed_curves(curves_dir: Path) -> dict[tuple[str, str, int], Path]:
 
 def _steps_to(curve: dict[int, float], norm, level: float = 0.9) -> int | None:
     """The first evaluation at which ``curve`` reaches ``level`` normalised score, or ``None``."""
-    return next((k for k in sorted(curve) if norm(curve[k]) >= level), None)
+    steps = sorted(curve)
+    return steps_to_threshold(steps, [norm(curve[k]) for k in steps], level)
+
+
+def _to90_held_text(curve: dict[int, float], norm, level: float = 0.9) -> str:
+    """The first crossing of ``level`` and how many evaluations from there on stayed at or above it."""
+    steps = sorted(curve)
+    scores = [norm(curve[k]) for k in steps]
+    first = steps_to_threshold(steps, scores, level)
+    if first is None:
+        return "not yet"
+    held, after = evaluations_held(steps, scores, level)
+    return f"{first} (held {held} of {after})"
 
 
 def _to90_text(to90: list[int | None]) -> str:
@@ -379,15 +392,14 @@ def report(args: argparse.Namespace) -> None:
               "occupancy-entropy rows add a term that is positive where the policy's states are more spread "
               "than the expert's.", "",
               "| row | seeds | last step | last return per seed | best return per seed | steps to 0.9 per seed "
-              "| peak Q per seed |",
+              "(evaluations from there on at or above 0.9) | peak Q per seed |",
               "|---|---|---|---|---|---|---|"]
     for (variant, model), seeds in sorted(curves.items()):
         last = {s: max(c) for s, c in seeds.items()}
-        to90 = {s: _steps_to(c, norm) for s, c in seeds.items()}
         lines.append(f"| {variant}, {model} | {len(seeds)} | {', '.join(str(last[s]) for s in sorted(seeds))} | "
                      + ", ".join(f"{seeds[s][last[s]]:.0f}" for s in sorted(seeds)) + " | "
                      + ", ".join(f"{max(seeds[s].values()):.0f} ({norm(max(seeds[s].values())):.2f})" for s in sorted(seeds))
-                     + " | " + ", ".join("not yet" if to90[s] is None else str(to90[s]) for s in sorted(seeds))
+                     + " | " + ", ".join(_to90_held_text(seeds[s], norm) for s in sorted(seeds))
                      + " | " + ", ".join(f"{q_peak[(variant, model)][s]:.0f}" for s in sorted(seeds)) + " |")
     lines += _lockstep_twins(curves, norm)
     lines += _against_oracle(curves, oracle_curves(args.env), norm)

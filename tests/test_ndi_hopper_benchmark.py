@@ -78,7 +78,8 @@ def test_report_copies_each_run_and_tabulates_first_crossings_of_0_9(tmp_path):
     line = next(x for x in (results / "README.md").read_text().splitlines() if x.startswith(f"| {row}, made |"))
     cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[1:4] == ["2", "30000, 20000", "500, 1010"]
-    assert cells[5] == "20000, not yet" and cells[6] == "80, 80"  # first crossing; peak Q = -min(actor loss)
+    # first crossing, and seed 0 fell back below 0.9 at 30000; peak Q = -min(actor loss)
+    assert cells[5] == "20000 (held 1 of 2), not yet" and cells[6] == "80, 80"
 
 
 def test_pack_keeps_each_run_without_its_replay_buffer_and_unpack_never_goes_back(tmp_path, capsys):
