@@ -64,6 +64,12 @@ report = write_report(sweep_dir, threshold_fraction=spec.threshold_fraction, tit
 print(report.read_text())
 
 # %%
+# A mean of first crossings hides how each seed got there: ``seeds.md`` (and ``seeds.csv``) has
+# one row per run, with its steps to the level, how many evaluations from there on held it, and
+# its best and final return.
+print((sweep_dir / "seeds.md").read_text())
+
+# %%
 # The curves: mean over seeds and a band from the lowest to the highest seed. BC uses no env
 # steps, so it is drawn as a level.
 import matplotlib.image as mpimg
