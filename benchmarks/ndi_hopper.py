@@ -300,6 +300,62 @@ def _lockstep_twins(curves: dict, norm) -> list[str]:
     return lines
 
 
+#: Table 7's too-large MI weight: the suffix of a row run at lambda_f = 0.1 instead of the paper's 0.005.
+LAMBDA_F_01 = "+lambda-f-0.1"
+
+
+def _lambda_f_twin(variant: str, rows) -> tuple[str, str] | None:
+    """The row at the paper's lambda_f = 0.005 to set a lambda-f-0.1 row beside, and what else differs.
+
+    The twin with the same critic when there is one; else, for an adaptive-critic row, the twin with
+    the default fixed kernel (at 0.005 the adaptive critic moves the reward by about 0.026 a step,
+    benchmarks/results/mi_scale.md, so that twin differs in more than the weight, and the line says so).
+    """
+    if not variant.endswith(LAMBDA_F_01):
+        return None
+    same = variant.removesuffix(LAMBDA_F_01)
+    if same in rows:
+        return same, ""
+    fixed = same.removesuffix("+adaptive-critic")
+    if fixed != same and fixed in rows:
+        return fixed, " (the twin has the fixed kernel critic)"
+    return None
+
+
+def _lambda_f_twins(curves: dict, norm) -> list[str]:
+    """Table 7 on this task: each lambda-f-0.1 row against its twin at 0.005, per seed, on the evaluations
+    that every run of both reached (curve means; Welch's two-sided test where both rows have 2+ seeds)."""
+    from scipy import stats
+
+    lines = []
+    for (variant, model), high in sorted(curves.items()):
+        found = _lambda_f_twin(variant, {v for v, m in curves if m == model})
+        if found is None:
+            continue
+        twin_name, note = found
+        low = curves[(twin_name, model)]
+        steps = sorted(set.intersection(*(set(c) for c in [*high.values(), *low.values()])))
+        if not steps:
+            continue
+        means = [[sum(c[k] for k in steps) / len(steps) for _, c in sorted(row.items())] for row in (high, low)]
+        welch = (f"; Welch p = {stats.ttest_ind(means[0], means[1], equal_var=False).pvalue:.2f}"
+                 if len(high) > 1 and len(low) > 1 else "")
+        to90 = [_to90_text([_steps_to({k: c[k] for k in steps}, norm) for _, c in sorted(row.items())])
+                for row in (high, low)]
+        lines.append(f"| {variant}, {model} | {twin_name}{note} | {len(steps)} ({steps[0]}-{steps[-1]}) | "
+                     + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(high), means[0])) + " | "
+                     + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(low), means[1])) + f"{welch} | "
+                     + f"{to90[0]} | {to90[1]} |")
+    if not lines:
+        return []
+    return ["", "## Table 7: lambda_f = 0.1 against the paper's 0.005", "",
+            "Each lambda-f-0.1 row beside its twin at 0.005: each seed's mean return over the evaluations that every "
+            "run of both rows reached, and steps to 0.9 within them. The paper's Table 7 (NDI+EBM, 25 demonstrations, "
+            "Hopper): 3502 +- 315 at 0.005, 1011 +- 124 at 0.1.", "",
+            "| row at 0.1 | twin at 0.005 | evaluations | curve means at 0.1 | at 0.005 | steps to 0.9 at 0.1 "
+            "| at 0.005 |", "|---|---|---|---|---|---|---|", *lines]
+
+
 def oracle_curves(env: str) -> dict[int, dict[int, float]]:
     """``{seed: {step: return}}`` of the oracle, the library's SAC on the env's own reward with the same learner
     settings (``benchmarks/learner_vs_sb3.py``'s ``ours`` runs, committed); empty where there are none."""
@@ -402,6 +458,7 @@ def report(args: argparse.Namespace) -> None:
                      + " | " + ", ".join(_to90_held_text(seeds[s], norm) for s in sorted(seeds))
                      + " | " + ", ".join(f"{q_peak[(variant, model)][s]:.0f}" for s in sorted(seeds)) + " |")
     lines += _lockstep_twins(curves, norm)
+    lines += _lambda_f_twins(curves, norm)
     lines += _against_oracle(curves, oracle_curves(args.env), norm)
     if hopper:
         lines += ["", "The paper's Table 9 for NDI on Hopper, " + PAPER_TABLE9_NOTE + ": "

@@ -52,6 +52,27 @@ def test_plain_rows_are_compared_with_the_oracle_and_accelerated_rows_are_not():
     assert ndi_hopper._against_oracle(curves, {0: oracle[0]}, norm=lambda r: r / 400.0) == []  # one oracle seed
 
 
+def test_table7_rows_are_set_beside_their_twin_at_the_papers_weight():
+    base = "skip-50+occupancy-entropy"
+    same_critic, adaptive = base + "+lambda-f-0.1", base + "+adaptive-critic+lambda-f-0.1"
+    curves = {(base, "made"): {1: {10: 200.0, 20: 400.0, 30: 380.0}, 2: {10: 100.0, 20: 300.0, 30: 360.0}},
+              (same_critic, "made"): {1: {10: 150.0, 20: 250.0}},
+              (adaptive, "made"): {1: {10: 50.0, 20: 100.0, 30: 130.0}, 2: {10: 90.0, 20: 110.0, 30: 100.0}},
+              (adaptive, "ebm"): {1: {10: 5.0}}}  # no EBM twin: no line
+    lines = ndi_hopper._lambda_f_twins(curves, norm=lambda r: r / 400.0)
+    rows = {x.split("|")[1].strip(): [c.strip() for c in x.strip("|").split("|")]
+            for x in lines if x.startswith("| ") and not x.startswith("| row")}
+    assert set(rows) == {f"{same_critic}, made", f"{adaptive}, made"}
+    # the fixed-critic row: its own twin, evaluations 10-20 only (its one seed stopped at 20)
+    assert rows[f"{same_critic}, made"][1:6] == [base, "2 (10-20)", "s1 200", "s1 300, s2 200", "not yet"]
+    # the adaptive row has no adaptive twin: set beside the fixed-kernel one, and the line says so
+    cells = rows[f"{adaptive}, made"]
+    assert cells[1] == f"{base} (the twin has the fixed kernel critic)" and cells[2] == "3 (10-30)"
+    assert cells[3] == "s1 93, s2 100" and cells[4].startswith("s1 327, s2 253; Welch p = ")
+    assert cells[5:] == ["not yet, not yet", "20, 30"]
+    assert ndi_hopper._lambda_f_twins({(adaptive, "made"): curves[(adaptive, "made")]}, norm=abs) == []
+
+
 def _fake_run(run: Path, returns: dict[int, float]) -> None:
     scalars = run / "logs" / "scalars"
     for name, rows in {"eval/return.csv": returns, "train/loss_actor.csv": {10000: -50.0, 20000: -80.0}}.items():
