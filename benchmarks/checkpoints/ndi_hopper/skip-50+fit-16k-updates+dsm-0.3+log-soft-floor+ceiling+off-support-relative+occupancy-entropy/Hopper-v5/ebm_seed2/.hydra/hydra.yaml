@@ -149,12 +149,12 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /root/snap35
+    cwd: /root/snap36
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /root/snap35/examples/config
+    - path: /root/snap36/examples/config
       schema: file
       provider: main
     - path: ''
