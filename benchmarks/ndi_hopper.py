@@ -243,35 +243,35 @@ def _steps_to(curve: dict[int, float], norm, level: float = 0.9) -> int | None:
 def _to90_held_text(curve: dict[int, float], norm, level: float = 0.9) -> str:
     """The first crossing of ``level`` and how many evaluations from there on stayed at or above it."""
     steps = sorted(curve)
-    scores = [norm(curve[k]) for k in steps]
-    first = steps_to_threshold(steps, scores, level)
-    if first is None:
-        return "not yet"
-    held, after = evaluations_held(steps, scores, level)
-    return f"{first} (held {held} of {after})"
+    held, after = evaluations_held(steps, [norm(curve[k]) for k in steps], level)
+    # the evaluations counted are the first crossing and every one after it: the last ``after``
+    return "not yet" if after == 0 else f"{steps[-after]} (held {held} of {after})"
 
 
 def _to90_text(to90: list[int | None]) -> str:
     return ", ".join("not yet" if t is None else str(t) for t in to90)
 
 
-def _compare_curves(first: dict[int, dict[int, float]], second: dict[int, dict[int, float]], norm):
+def _compare_curves(first: dict[int, dict[int, float]], second: dict[int, dict[int, float]], norm,
+                    min_seeds: int = 2):
     """Two rows' curves (``{seed: {step: return}}``) on the evaluations every run of both reached.
 
-    Returns ``None`` when either has fewer than 2 seeds or they share no evaluation, else
+    Returns ``None`` when either has fewer than ``min_seeds`` seeds or they share no evaluation, else
     ``(steps, first_means, second_means, welch_p, first_to90, second_to90)``: each seed's curve mean
-    over those steps, the two-sided Welch t-test of the means, and each seed's steps to 0.9 within them.
+    over those steps, the two-sided Welch t-test of the means (``None`` unless both have 2+ seeds),
+    and each seed's steps to 0.9 within them.
     """
     from scipy import stats
 
-    if len(first) < 2 or len(second) < 2:
+    if len(first) < min_seeds or len(second) < min_seeds:
         return None
     steps = sorted(set.intersection(*(set(c) for c in [*first.values(), *second.values()])))
     if not steps:
         return None
     means = [[sum(c[k] for k in steps) / len(steps) for _, c in sorted(row.items())] for row in (first, second)]
     to90 = [[_steps_to({k: c[k] for k in steps}, norm) for _, c in sorted(row.items())] for row in (first, second)]
-    welch = stats.ttest_ind(means[0], means[1], equal_var=False).pvalue
+    welch = (stats.ttest_ind(means[0], means[1], equal_var=False).pvalue
+             if len(first) > 1 and len(second) > 1 else None)
     return steps, means[0], means[1], welch, to90[0], to90[1]
 
 
@@ -325,8 +325,6 @@ def _lambda_f_twin(variant: str, rows) -> tuple[str, str] | None:
 def _lambda_f_twins(curves: dict, norm) -> list[str]:
     """Table 7 on this task: each lambda-f-0.1 row against its twin at 0.005, per seed, on the evaluations
     that every run of both reached (curve means; Welch's two-sided test where both rows have 2+ seeds)."""
-    from scipy import stats
-
     lines = []
     for (variant, model), high in sorted(curves.items()):
         found = _lambda_f_twin(variant, {v for v, m in curves if m == model})
@@ -334,18 +332,15 @@ def _lambda_f_twins(curves: dict, norm) -> list[str]:
             continue
         twin_name, note = found
         low = curves[(twin_name, model)]
-        steps = sorted(set.intersection(*(set(c) for c in [*high.values(), *low.values()])))
-        if not steps:
+        compared = _compare_curves(high, low, norm, min_seeds=1)
+        if compared is None:
             continue
-        means = [[sum(c[k] for k in steps) / len(steps) for _, c in sorted(row.items())] for row in (high, low)]
-        welch = (f"; Welch p = {stats.ttest_ind(means[0], means[1], equal_var=False).pvalue:.2f}"
-                 if len(high) > 1 and len(low) > 1 else "")
-        to90 = [_to90_text([_steps_to({k: c[k] for k in steps}, norm) for _, c in sorted(row.items())])
-                for row in (high, low)]
+        steps, high_means, low_means, welch, high_to90, low_to90 = compared
+        welch_text = "" if welch is None else f"; Welch p = {welch:.2f}"
         lines.append(f"| {variant}, {model} | {twin_name}{note} | {len(steps)} ({steps[0]}-{steps[-1]}) | "
-                     + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(high), means[0])) + " | "
-                     + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(low), means[1])) + f"{welch} | "
-                     + f"{to90[0]} | {to90[1]} |")
+                     + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(high), high_means)) + " | "
+                     + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(low), low_means)) + f"{welch_text} | "
+                     + f"{_to90_text(high_to90)} | {_to90_text(low_to90)} |")
     if not lines:
         return []
     return ["", "## Table 7: lambda_f = 0.1 against the paper's 0.005", "",

@@ -10,12 +10,12 @@ from torchrl_ndi.envs import POINT_REACH_ID, make_env
 from torchrl_ndi.experts import load_expert_policy
 from torchrl_ndi.metrics import (
     StandardNormalPolicy,
+    evaluations_held,
     expected_policy_kl,
     gaussian_kl,
     interquartile_mean,
     iqm_with_ci,
     normalized_score,
-    evaluations_held,
     policy_kl,
     steps_to_threshold,
 )

@@ -206,6 +206,9 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
     for r in records:
         if r.status == "done":
             groups[r.group].append(r)
+    # the return whose normalised score is threshold_fraction, per task with references
+    levels = {env: ref.random_mean + threshold_fraction * (ref.expert_mean - ref.random_mean)
+              for env, ref in refs.items() if ref is not None}
     header = ["task", "method", "setting", "seeds", "return", "normalized score",
               f"steps to score {threshold_fraction:g}", "imitation KL (normalised)", "minutes per run (median)"]
     rows, csv_rows = [], []
@@ -215,11 +218,7 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
         scores = [score(env, v) for v in returns] if refs[env] is not None else []
         for s in scores:
             by_method[(method, setting)][env].append(s)
-        reached = []
-        if refs[env] is not None:
-            ref = refs[env]  # the return whose normalised score is threshold_fraction
-            level = ref.random_mean + threshold_fraction * (ref.expert_mean - ref.random_mean)
-            reached = [steps_to_threshold(r.steps, r.returns, level) for r in runs if r.steps]
+        reached = [steps_to_threshold(r.steps, r.returns, levels[env]) for r in runs if r.steps] if env in levels else []
         hit = [s for s in reached if s is not None]
         if not reached:
             steps_cell = "n/a"
@@ -244,16 +243,13 @@ def write_report(sweep_dir: str | os.PathLike, *, out_dir: str | os.PathLike | N
                    "best return", "final return"]
     seed_rows = []
     for (env, method, setting), runs in sorted(groups.items()):
-        ref = refs[env]
         for r in sorted(runs, key=lambda run: run.spec.seed):
-            if ref is None or not r.steps:
+            if env not in levels or not r.steps:
                 first, held = "n/a", "n/a"
             else:
-                level = ref.random_mean + threshold_fraction * (ref.expert_mean - ref.random_mean)
-                crossed = steps_to_threshold(r.steps, r.returns, level)
-                kept, after = evaluations_held(r.steps, r.returns, level)
-                first = "not reached" if crossed is None else str(crossed)
-                held = "" if crossed is None else f"{kept} of {after}"
+                kept, after = evaluations_held(r.steps, r.returns, levels[env])
+                # the evaluations counted are the first crossing and every one after it: the last ``after``
+                first, held = ("not reached", "") if after == 0 else (str(r.steps[-after]), f"{kept} of {after}")
             seed_rows.append([env, method, setting, str(r.spec.seed), first, held,
                               f"{max(r.returns):.1f}" if r.returns else "",
                               "" if r.eval_return is None else f"{r.eval_return:.1f}"])
