@@ -180,6 +180,9 @@ _SKIP_MADE = "skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entr
 VARIANTS[_SKIP_MADE + "+lambda-f-0.1"] = [*VARIANTS[_SKIP_MADE], "reward.lambda_f=0.1"]
 VARIANTS[_SKIP_MADE + "+adaptive-critic+lambda-f-0.1"] = [*VARIANTS[_SKIP_MADE], "reward.critic=adaptive",
                                                           "reward.lambda_f=0.1"]
+# the adaptive critic at the paper's 0.005: whether it can be the default (where 0.1 then hurts as in Table 7)
+# without costing task return at the weight the paper uses
+VARIANTS[_SKIP_MADE + "+adaptive-critic"] = [*VARIANTS[_SKIP_MADE], "reward.critic=adaptive"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
 # it the same way, and the pair of rows is the lock-step equivalence check on Hopper
