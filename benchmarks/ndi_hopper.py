@@ -305,53 +305,55 @@ def _lockstep_twins(curves: dict, norm) -> list[str]:
 
 #: Table 7's too-large MI weight: the suffix of a row run at lambda_f = 0.1 instead of the paper's 0.005.
 LAMBDA_F_01 = "+lambda-f-0.1"
+#: The suffix of a row run with the adaptive kernel critic instead of the default fixed one.
+ADAPTIVE_CRITIC = "+adaptive-critic"
 
 
-def _lambda_f_twin(variant: str, rows) -> tuple[str, str] | None:
-    """The row at the paper's lambda_f = 0.005 to set a lambda-f-0.1 row beside, and what else differs.
+def _lambda_f_twin(variant: str, rows) -> list[tuple[str, str]]:
+    """The rows to set ``variant`` beside in the Table 7 section, each with what differs between them.
 
-    The twin with the same critic when there is one; else, for an adaptive-critic row, the twin with
-    the default fixed kernel (at 0.005 the adaptive critic moves the reward by about 0.026 a step,
-    benchmarks/results/mi_scale.md, so that twin differs in more than the weight, and the line says so).
+    A lambda-f-0.1 row is set beside its twin at 0.005 with the same critic, and an adaptive-critic
+    one also beside the default fixed kernel's twin at 0.005 (at 0.005 the adaptive critic moves the
+    reward by about 0.026 a step, benchmarks/results/mi_scale.md, so that twin differs in more than
+    the weight, and the line says so); an adaptive-critic row at 0.005 is set beside the fixed one.
     """
-    if not variant.endswith(LAMBDA_F_01):
-        return None
-    same = variant.removesuffix(LAMBDA_F_01)
-    if same in rows:
-        return same, ""
-    fixed = same.removesuffix("+adaptive-critic")
-    if fixed != same and fixed in rows:
-        return fixed, " (the twin has the fixed kernel critic)"
-    return None
+    if variant.endswith(LAMBDA_F_01):
+        same = variant.removesuffix(LAMBDA_F_01)
+        candidates = [(same, "weight")]
+        if same.endswith(ADAPTIVE_CRITIC):
+            candidates.append((same.removesuffix(ADAPTIVE_CRITIC), "weight and critic (the twin's is the fixed kernel)"))
+    elif variant.endswith(ADAPTIVE_CRITIC):
+        candidates = [(variant.removesuffix(ADAPTIVE_CRITIC), "critic (the twin's is the fixed kernel), both at 0.005")]
+    else:
+        return []
+    return [(twin, differs) for twin, differs in candidates if twin in rows]
 
 
 def _lambda_f_twins(curves: dict, norm) -> list[str]:
-    """Table 7 on this task: each lambda-f-0.1 row against its twin at 0.005, per seed, on the evaluations
-    that every run of both reached (curve means; Welch's two-sided test where both rows have 2+ seeds)."""
+    """Table 7 on this task: each lambda-f-0.1 row against its twins at 0.005, and each adaptive-critic row
+    at 0.005 against the fixed kernel's, per seed, on the evaluations that every run of both reached
+    (curve means; Welch's two-sided test where both rows have 2+ seeds)."""
     lines = []
-    for (variant, model), high in sorted(curves.items()):
-        found = _lambda_f_twin(variant, {v for v, m in curves if m == model})
-        if found is None:
-            continue
-        twin_name, note = found
-        low = curves[(twin_name, model)]
-        compared = _compare_curves(high, low, norm, min_seeds=1)
-        if compared is None:
-            continue
-        steps, high_means, low_means, welch, high_to90, low_to90 = compared
-        welch_text = "" if welch is None else f"; Welch p = {welch:.2f}"
-        lines.append(f"| {variant}, {model} | {twin_name}{note} | {len(steps)} ({steps[0]}-{steps[-1]}) | "
-                     + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(high), high_means)) + " | "
-                     + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(low), low_means)) + f"{welch_text} | "
-                     + f"{_to90_text(high_to90)} | {_to90_text(low_to90)} |")
+    for (variant, model), row in sorted(curves.items()):
+        for twin_name, differs in _lambda_f_twin(variant, {v for v, m in curves if m == model}):
+            compared = _compare_curves(row, curves[(twin_name, model)], norm, min_seeds=1)
+            if compared is None:
+                continue
+            steps, row_means, twin_means, welch, row_to90, twin_to90 = compared
+            welch_text = "" if welch is None else f"; Welch p = {welch:.2f}"
+            lines.append(f"| {variant}, {model} | {twin_name} | {differs} | {len(steps)} ({steps[0]}-{steps[-1]}) | "
+                         + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(row), row_means)) + " | "
+                         + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(curves[(twin_name, model)]), twin_means))
+                         + f"{welch_text} | {_to90_text(row_to90)} | {_to90_text(twin_to90)} |")
     if not lines:
         return []
-    return ["", "## Table 7: lambda_f = 0.1 against the paper's 0.005", "",
-            "Each lambda-f-0.1 row beside its twin at 0.005: each seed's mean return over the evaluations that every "
-            "run of both rows reached, and steps to 0.9 within them. The paper's Table 7 (NDI+EBM, 25 demonstrations, "
-            "Hopper): 3502 +- 315 at 0.005, 1011 +- 124 at 0.1.", "",
-            "| row at 0.1 | twin at 0.005 | evaluations | curve means at 0.1 | at 0.005 | steps to 0.9 at 0.1 "
-            "| at 0.005 |", "|---|---|---|---|---|---|---|", *lines]
+    return ["", "## Table 7: lambda_f = 0.1 against the paper's 0.005, and the critic", "",
+            "Each lambda-f-0.1 row beside its twins at 0.005, and each adaptive-critic row at 0.005 beside the fixed "
+            "kernel's: each seed's mean return over the evaluations that every run of both rows reached, and steps "
+            "to 0.9 within them. The paper's Table 7 (NDI+EBM, 25 demonstrations, Hopper): 3502 +- 315 at 0.005, "
+            "1011 +- 124 at 0.1.", "",
+            "| row | twin | differs in | evaluations | curve means of the row | of the twin | steps to 0.9, row "
+            "| twin |", "|---|---|---|---|---|---|---|---|", *lines]
 
 
 def oracle_curves(env: str) -> dict[int, dict[int, float]]:

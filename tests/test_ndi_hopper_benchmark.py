@@ -52,7 +52,7 @@ def test_plain_rows_are_compared_with_the_oracle_and_accelerated_rows_are_not():
     assert ndi_hopper._against_oracle(curves, {0: oracle[0]}, norm=lambda r: r / 400.0) == []  # one oracle seed
 
 
-def test_table7_rows_are_set_beside_their_twin_at_the_papers_weight():
+def test_table7_rows_are_set_beside_their_twins_at_the_papers_weight_and_the_critic_beside_the_fixed_one():
     base = "skip-50+occupancy-entropy"
     same_critic, adaptive = base + "+lambda-f-0.1", base + "+adaptive-critic+lambda-f-0.1"
     curves = {(base, "made"): {1: {10: 200.0, 20: 400.0, 30: 380.0}, 2: {10: 100.0, 20: 300.0, 30: 360.0}},
@@ -60,17 +60,30 @@ def test_table7_rows_are_set_beside_their_twin_at_the_papers_weight():
               (adaptive, "made"): {1: {10: 50.0, 20: 100.0, 30: 130.0}, 2: {10: 90.0, 20: 110.0, 30: 100.0}},
               (adaptive, "ebm"): {1: {10: 5.0}}}  # no EBM twin: no line
     lines = ndi_hopper._lambda_f_twins(curves, norm=lambda r: r / 400.0)
-    rows = {x.split("|")[1].strip(): [c.strip() for c in x.strip("|").split("|")]
+    rows = {tuple(c.strip() for c in x.strip("|").split("|")[:2]): [c.strip() for c in x.strip("|").split("|")]
             for x in lines if x.startswith("| ") and not x.startswith("| row")}
-    assert set(rows) == {f"{same_critic}, made", f"{adaptive}, made"}
+    assert set(rows) == {(f"{same_critic}, made", base), (f"{adaptive}, made", base)}
     # the fixed-critic row: its own twin, evaluations 10-20 only (its one seed stopped at 20)
-    assert rows[f"{same_critic}, made"][1:6] == [base, "2 (10-20)", "s1 200", "s1 300, s2 200", "not yet"]
+    assert rows[(f"{same_critic}, made", base)][2:7] == ["weight", "2 (10-20)", "s1 200", "s1 300, s2 200",
+                                                          "not yet"]
     # the adaptive row has no adaptive twin: set beside the fixed-kernel one, and the line says so
-    cells = rows[f"{adaptive}, made"]
-    assert cells[1] == f"{base} (the twin has the fixed kernel critic)" and cells[2] == "3 (10-30)"
-    assert cells[3] == "s1 93, s2 100" and cells[4].startswith("s1 327, s2 253; Welch p = ")
-    assert cells[5:] == ["not yet, not yet", "20, 30"]
+    cells = rows[(f"{adaptive}, made", base)]
+    assert cells[2].startswith("weight and critic") and cells[3] == "3 (10-30)"
+    assert cells[4] == "s1 93, s2 100" and cells[5].startswith("s1 327, s2 253; Welch p = ")
+    assert cells[6:] == ["not yet, not yet", "20, 30"]
     assert ndi_hopper._lambda_f_twins({(adaptive, "made"): curves[(adaptive, "made")]}, norm=abs) == []
+    # with the adaptive critic's own row at 0.005: the 0.1 row beside both twins, and that row beside the fixed one
+    adaptive_005 = base + "+adaptive-critic"
+    curves[(adaptive_005, "made")] = {1: {10: 210.0, 20: 390.0, 30: 400.0}}
+    rows = {tuple(c.strip() for c in x.strip("|").split("|")[:2]): [c.strip() for c in x.strip("|").split("|")]
+            for x in ndi_hopper._lambda_f_twins(curves, norm=lambda r: r / 400.0)
+            if x.startswith("| ") and not x.startswith("| row")}
+    assert set(rows) == {(f"{same_critic}, made", base), (f"{adaptive}, made", base),
+                         (f"{adaptive}, made", adaptive_005), (f"{adaptive_005}, made", base)}
+    assert rows[(f"{adaptive}, made", adaptive_005)][2] == "weight"
+    assert rows[(f"{adaptive}, made", adaptive_005)][5] == "s1 333"  # one seed: no Welch test
+    assert rows[(f"{adaptive_005}, made", base)][2].startswith("critic")
+    assert rows[(f"{adaptive_005}, made", base)][4:7] == ["s1 333", "s1 327, s2 253", "20"]
 
 
 def _fake_run(run: Path, returns: dict[int, float]) -> None:
