@@ -268,6 +268,54 @@ def test_mi_reward_adapts_its_critic_to_the_written_transitions_only():
         t.critic.adapt(s[:1], s[:1])
 
 
+@pytest.mark.parametrize("process", ["gaussian", "walk"])
+def test_a_batch_scored_as_its_own_marginals_fits_the_adaptive_critic_on_at_most_marginal_samples(process):
+    # an evaluation scores 5 episodes of 1000 steps together, as their own marginals: fitting the
+    # critic on all 5000 transitions cost 30 times the fixed kernel's scoring (15 bandwidths x 5000^2,
+    # benchmarks/adaptive_critic_eval_cost.py). At most marginal_samples, drawn uniformly, must pay the
+    # batch nearly what the whole batch's fit does, also on a random walk, where an evenly spaced subset
+    # (no pairs of states close in time) paid -116 a step against 5.5 on that benchmark's 11-D walk; and
+    # consume no global random numbers
+    import math
+
+    from torchrl_ndi.transforms import AdaptiveKernelCritic
+
+    g = torch.Generator().manual_seed(2)
+    if process == "gaussian":
+        s = torch.randn(3000, 2, generator=g)
+        n = 0.95 * s + math.sqrt(1 - 0.95**2) * torch.randn(3000, 2, generator=g)
+    else:
+        walk = torch.cumsum(0.1 * torch.randn(3001, 2, generator=g), 0)
+        s, n = walk[:-1], walk[1:]
+    fitted_on = []
+
+    class Recording(AdaptiveKernelCritic):
+        def adapt(self, states, next_states):
+            fitted_on.append(states.shape[0])
+            return super().adapt(states, next_states)
+
+    t = MIReward(Recording(2), lambda_f=1.0, marginal_samples=256)
+    rng = torch.get_rng_state()
+    with t.own_marginals():
+        r = t(_transitions(s, n))["next", "reward"]
+        bound = t.critic.bound
+    assert fitted_on == [256] and r.shape == (3000, 1) and torch.isfinite(r).all()
+    assert torch.equal(torch.get_rng_state(), rng)
+    whole = MIReward(AdaptiveKernelCritic(2), lambda_f=1.0, marginal_samples=3000)  # fitted on all 3000
+    with whole.own_marginals():
+        r_whole = whole(_transitions(s, n))["next", "reward"]
+        assert bound == pytest.approx(whole.critic.bound, rel=0.1)
+    assert float(r.mean()) == pytest.approx(float(r_whole.mean()), rel=0.1)
+    # repeatable: the same batch scored again pays the same
+    with t.own_marginals():
+        t._fit_generator = None
+        assert torch.equal(t(_transitions(s, n))["next", "reward"], r)
+    # a batch within marginal_samples is fitted whole
+    fitted_on.clear()
+    t.reward(s[:100], n[:100])
+    assert fitted_on == [100]
+
+
 def _transitions(states: torch.Tensor, next_states: torch.Tensor) -> TensorDict:
     n = states.shape[0]
     return TensorDict(observation=states, next=TensorDict(observation=next_states, reward=torch.zeros(n, 1),

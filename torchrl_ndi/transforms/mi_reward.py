@@ -134,7 +134,8 @@ class MIReward(RewardTermTransform):
     marginals: it is refitted (:meth:`~torchrl_ndi.transforms.AdaptiveKernelCritic.adapt`) on
     ``marginal_samples`` transitions of the memory whenever a twentieth of the memory is new
     (every replay-buffer write of 50 transitions, or every 50 env steps, with the defaults), and
-    on the batch itself when the marginals are the batch.
+    on the batch itself when the marginals are the batch (on at most ``marginal_samples`` of its
+    transitions, drawn uniformly: the fit's cost grows with their square).
 
     Args:
         critic: an :class:`~torchrl_ndi.transforms.MICritic` (fixed
@@ -154,8 +155,9 @@ class MIReward(RewardTermTransform):
             1000-step episode of the current policy). Default ``1000``.
         marginal_samples: on a replay buffer, the marginal expectations of each batch are
             means over a fresh uniform subset of this many transitions of the memory (an
-            unbiased estimate). Default ``256``: a fraction of the whole window's cost
-            (``benchmarks/mi_reward_cost.py``, on the :doc:`/performance` page).
+            unbiased estimate); an adaptive critic is fitted on at most this many. Default
+            ``256``: a fraction of the whole window's cost (``benchmarks/mi_reward_cost.py``, on
+            the :doc:`/performance` page).
 
     Examples:
         >>> import torch
@@ -198,6 +200,7 @@ class MIReward(RewardTermTransform):
         self.observation_key = observation_key
         self.memory_size = int(memory_size)
         self.marginal_samples = int(marginal_samples)
+        self._fit_generator: torch.Generator | None = None  # the adaptive critic's fit subsets (_fit_sample)
         try:
             self.marginals = MIMarginals(marginals)
             standardization = MIStandardization(standardization)
@@ -229,7 +232,7 @@ class MIReward(RewardTermTransform):
         flat_n = next_states.reshape(-1, next_states.shape[-1])
         standardization = self._standardization(flat_s, flat_n, marginals)
         if isinstance(self.critic, AdaptiveKernelCritic) and not marginals:
-            self._adapt(flat_s, flat_n, standardization)  # the batch is the marginals: fit the critic to it
+            self._adapt(*self._fit_sample(flat_s, flat_n), standardization)  # the batch is the marginals: fit to it
         with torch.no_grad():
             r_f = mi_reward_terms(self.critic, flat_s, flat_n, gamma=self.gamma,
                                   standardization=standardization, **marginals)
@@ -249,8 +252,9 @@ class MIReward(RewardTermTransform):
         means over the others, so give at least 2): the MI term a policy whose occupancy they
         are would be paid, e.g. for :func:`~torchrl_ndi.metrics.diagnose_reward`'s groups.
         Neither reads nor writes the transform's memory, and an
-        :class:`~torchrl_ndi.transforms.AdaptiveKernelCritic` is fitted to the marginals for this
-        call only (its bandwidth and offset are restored after).
+        :class:`~torchrl_ndi.transforms.AdaptiveKernelCritic` is fitted to the marginals (at most
+        ``marginal_samples`` of them, drawn uniformly) for this call only (its bandwidth and offset
+        are restored after).
 
         Args:
             states: ``s_t``, shape ``[..., D]``.
@@ -269,7 +273,7 @@ class MIReward(RewardTermTransform):
                                                         "marginal_next_states": marginal_next_states}
         with self._critic_restored():
             if marginals and isinstance(self.critic, AdaptiveKernelCritic):
-                self._adapt(marginal_states, marginal_next_states,
+                self._adapt(*self._fit_sample(marginal_states, marginal_next_states),
                             self._standardization(marginal_states, marginal_next_states, {}))
             return self._term(states, next_states, **marginals)
 
@@ -344,6 +348,23 @@ class MIReward(RewardTermTransform):
             sample = self._memory_marginals(sampled=True)
             s, n = sample["marginal_states"], sample["marginal_next_states"]
             self._adapt(s, n, self._standardization(s, n, {}))
+
+    def _fit_sample(self, s: torch.Tensor, n: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """At most ``marginal_samples`` aligned transitions, drawn uniformly, to fit an adaptive critic on.
+
+        The fit's cost grows with the square of its transitions times the candidate bandwidths: on the
+        5000 transitions of an evaluation (5 episodes of 1000 steps) it took 29 times the fixed kernel's
+        scoring (``benchmarks/adaptive_critic_eval_cost.py``). A uniform subset keeps the fit's pair
+        means unbiased; an evenly spaced one does not, since it drops the pairs of states close in time,
+        whose kernel dominates a narrow bandwidth's. The draw uses the transform's own generator, seeded
+        once, so scoring is repeatable and an evaluation does not move the training's random stream.
+        """
+        if s.shape[0] <= self.marginal_samples:
+            return s, n
+        if self._fit_generator is None or self._fit_generator.device != s.device:
+            self._fit_generator = torch.Generator(device=s.device).manual_seed(0)
+        idx = torch.randperm(s.shape[0], generator=self._fit_generator, device=s.device)[: self.marginal_samples]
+        return s[idx], n[idx]
 
     def _adapt(self, s: torch.Tensor, n: torch.Tensor, standardization) -> None:
         if s.shape[0] < 2:
