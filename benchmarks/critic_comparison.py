@@ -15,13 +15,15 @@ from __future__ import annotations
 
 import argparse
 import csv
-import datetime
-import platform
 import statistics
-import subprocess
+import sys
 from pathlib import Path
 
-from torchrl_ndi.atomic_io import atomic_write_text
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from sac_throughput import report_header  # noqa: E402
+
+from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
+from torchrl_ndi.sweeps import RunSpec  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 #: (task, results folder of the fixed-kernel sweep, of the adaptive critic's)
@@ -43,7 +45,8 @@ def _rows(path: Path) -> list[dict[str, str]]:
 
 def final_scores(folder: Path, setting: str) -> dict[int, float]:
     """``{seed: final normalised score}`` of a sweep's finished runs of one setting (its ``runs.csv``)."""
-    slug = setting.replace(",", "-")
+    # the setting's folder name in a run id, as the sweep wrote it (RunSpec.run_id: slugged, long ones hashed)
+    slug = RunSpec("ndi", "task", 0, dict(pair.split("=", 1) for pair in setting.split(","))).run_id.split("/")[2]
     found = {}
     for row in _rows(folder / "runs.csv"):
         *_, run_setting, seed = row["run"].split("/")
@@ -103,14 +106,12 @@ def main() -> None:
     lines = compare()
     if not lines:
         raise SystemExit("No task has both sweeps' results committed; run the tiers named in TASKS first.")
-    commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                            cwd=Path(__file__).parent).stdout.strip()
+    _, _, header = report_header("The adaptive MI critic against the fixed kernel at lambda_f = 0.005",
+                                 Path(__file__).name, threads=1)
     text = "\n".join([
-        "# The adaptive MI critic against the fixed kernel at lambda_f = 0.005", "",
-        f"Written {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC by "
-        f"`python benchmarks/critic_comparison.py` on {platform.system()} {platform.machine()}, torchrl-ndi commit "
-        f"{commit}, from the committed sweep results named in the script (each sweep's own report gives its "
-        "machine, date and commands). Plain NDI, 1 demonstration, the library's other defaults; final normalised "
+        *header, "",
+        "From the committed sweep results named in the script (each sweep's own report gives its machine, date and "
+        "commands). Plain NDI, 1 demonstration, the library's other defaults; final normalised "
         "score of each seed (seeds 0, 1, 2), Welch's two-sided test of the two rows, mean steps to 0.9 over the "
         "seeds that reached it, and per seed the steps and the evaluations at or above 0.9 from the first one on.",
         "", "| task | density | fixed kernel: final score | adaptive: final score | Welch p | fixed: steps to 0.9 "

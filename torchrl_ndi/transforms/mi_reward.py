@@ -353,7 +353,7 @@ class MIReward(RewardTermTransform):
         """At most ``marginal_samples`` aligned transitions, drawn uniformly, to fit an adaptive critic on.
 
         The fit's cost grows with the square of its transitions times the candidate bandwidths: on the
-        5000 transitions of an evaluation (5 episodes of 1000 steps) it took 29 times the fixed kernel's
+        5000 transitions of an evaluation (5 episodes of 1000 steps) it took 30 times the fixed kernel's
         scoring (``benchmarks/adaptive_critic_eval_cost.py``). A uniform subset keeps the fit's pair
         means unbiased; an evenly spaced one does not, since it drops the pairs of states close in time,
         whose kernel dominates a narrow bandwidth's. The draw uses the transform's own generator, seeded
