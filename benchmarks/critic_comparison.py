@@ -1,11 +1,11 @@
-"""The adaptive kernel MI critic against the default fixed kernel at the paper's lambda_f = 0.005 (issue 15).
+"""The adaptive kernel MI critic against the fixed kernel at the paper's lambda_f = 0.005 (issue 15).
 
 At ``lambda_f = 0.1`` only the adaptive critic (``reward.critic=adaptive``) hurts Hopper-v5 as the paper's
 Table 7 does (``benchmarks/results/ndi_hopper``, its Table 7 section); this reads whether it costs task return
-at the paper's weight on the oracle tiers' tasks, from their committed sweep results: each task's default
-rows (``reward.critic=fixed``, in the ``*_candidate`` sweeps, setting ``reward.occupancy_entropy=0.0``: the
-default) beside the adaptive critic's (``benchmarks/tiers/oracle_*_adaptive_critic.yaml``), the same seeds,
-budget and other settings. Per density model: the final normalised score of each seed, Welch's two-sided
+at the paper's weight on the oracle tiers' tasks, from their committed sweep results, the evidence on which it
+became the default critic: each task's rows of the then-default fixed kernel (``reward.critic=fixed``, in the
+``*_candidate`` sweeps, setting ``reward.occupancy_entropy=0.0``: the default) beside the adaptive critic's
+(``benchmarks/tiers/oracle_*_adaptive_critic.yaml``), the same seeds, budget and other settings. Per density model: the final normalised score of each seed, Welch's two-sided
 test of the two rows' seeds, the mean steps to 0.9 of the expert's score, and, where both sweeps wrote
 per-seed results (``seeds.csv``), each seed's steps and how many evaluations held the level.
 

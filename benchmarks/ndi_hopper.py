@@ -174,8 +174,9 @@ VARIANTS["skip-50+fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-rel
     *VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"],
     "demonstrations.skip_first_steps=50"]
 # Table 7's too-large MI weight on plain NDI, now that a plain row hops (the MADE skip row above: 0.67-0.72 at
-# 300k at the paper's 0.005): lambda_f = 0.1 with the default fixed kernel critic, whose r_f moves the reward by
-# about 0.07 a step at that weight, and with the tight adaptive critic, 0.52 a step (benchmarks/results/mi_scale.md)
+# 300k at the paper's 0.005): lambda_f = 0.1 with the rows' fixed kernel critic (ROW_CRITIC), whose r_f moves the
+# reward by about 0.07 a step at that weight, and with the tight adaptive critic, 0.52 a step
+# (benchmarks/results/mi_scale.md)
 _SKIP_MADE = "skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"
 VARIANTS[_SKIP_MADE + "+lambda-f-0.1"] = [*VARIANTS[_SKIP_MADE], "reward.lambda_f=0.1"]
 VARIANTS[_SKIP_MADE + "+adaptive-critic+lambda-f-0.1"] = [*VARIANTS[_SKIP_MADE], "reward.critic=adaptive",
@@ -191,6 +192,9 @@ for _name in ("off-support-relative", "expert-replay+off-support-relative"):
     VARIANTS[_name + LOCKSTEP] = VARIANTS[_name]
 #: Hopper's protocol: 1000-step episodes, evaluation and checkpoint every 10k steps (threads: 1 by default).
 PROTOCOL = ["env.max_episode_steps=1000", "eval.interval=10000", "checkpoint.interval=10000", "progress=false"]
+#: The MI critic of every row whose overrides name none: the fixed kernel, the example's default when these rows
+#: began (the adaptive critic is the default since 2026-12-24), so each row's command still runs, and resumes, its runs.
+ROW_CRITIC = "reward.critic=fixed"
 #: The paper's Table 9 for NDI on Hopper (appendix, Table 9: mean +- std of the env steps to expert
 #: level with 25 demonstrations; the rows are NDI+MADE then NDI+EBM).
 PAPER_TABLE9 = {"made": "0.8M +- 0.2M", "ebm": "0.5M +- 0.1M"}
@@ -210,9 +214,11 @@ def command(variant: str, seeds: list[int], out: Path, env: str, model: str, fra
     else:
         raise SystemExit(f"--variant {variant} runs one seed per command (got {seeds}); its {variant + LOCKSTEP} "
                          "twin, where there is one, runs several in one process.")
+    row = VARIANTS[variant]
+    critic = [] if any(o.startswith("reward.critic=") for o in row) else [ROW_CRITIC]
     return (["python", script, f"env.name={env}", f"density.model={model}", f"sac.total_frames={frames}", *seed_args,
              f"logger.log_dir={out}", f"logger.exp_name={variant}", f"threads={threads}"]
-            + PROTOCOL + VARIANTS[variant])
+            + PROTOCOL + critic + row)
 
 
 def _runs(out: Path, env: str):
@@ -305,7 +311,7 @@ def _lockstep_twins(curves: dict, norm) -> list[str]:
 
 #: Table 7's too-large MI weight: the suffix of a row run at lambda_f = 0.1 instead of the paper's 0.005.
 LAMBDA_F_01 = "+lambda-f-0.1"
-#: The suffix of a row run with the adaptive kernel critic instead of the default fixed one.
+#: The suffix of a row run with the adaptive kernel critic instead of the rows' fixed one (ROW_CRITIC).
 ADAPTIVE_CRITIC = "+adaptive-critic"
 
 
@@ -313,7 +319,7 @@ def _lambda_f_twin(variant: str, rows) -> list[tuple[str, str]]:
     """The rows to set ``variant`` beside in the Table 7 section, each with what differs between them.
 
     A lambda-f-0.1 row is set beside its twin at 0.005 with the same critic, and an adaptive-critic
-    one also beside the default fixed kernel's twin at 0.005 (at 0.005 the adaptive critic moves the
+    one also beside the fixed kernel's twin at 0.005 (at 0.005 the adaptive critic moves the
     reward by about 0.026 a step, benchmarks/results/mi_scale.md, so that twin differs in more than
     the weight, and the line says so); an adaptive-critic row at 0.005 is set beside the fixed one.
     """
@@ -422,7 +428,8 @@ def report(args: argparse.Namespace) -> None:
                                 "ndi_hopper.py", threads=1)
     lines += ["", f"Normalised score = (R - {ref.random_mean:.0f}) / ({ref.expert_mean:.0f} - {ref.random_mean:.0f}), "
               "the shipped expert's and the uniform policy's returns. Each run: `examples/ndi_sac.py` with the "
-              f"overrides of its row (`{' '.join(PROTOCOL)}`, plus those in `curves/<run>/overrides.yaml`); "
+              f"overrides of its row (`{' '.join(PROTOCOL)}`, plus those in `curves/<run>/overrides.yaml`; a row that names "
+              f"no critic ran with the fixed kernel, the default then, which its command now pins: `{ROW_CRITIC}`); "
               "a `+lockstep` row's seeds ran together in one `examples/ndi_sac_lockstep.py` process (issue 20), "
               "its twin's overrides, 1 thread. "
               "Runs ran two at a time, 1 thread each (at times beside the test suite or a third run); returns do not "

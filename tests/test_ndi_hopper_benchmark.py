@@ -176,3 +176,20 @@ def test_pack_keeps_a_lockstep_group_with_its_seeds_folders(tmp_path, capsys):
     for seed in (0, 1):
         assert (task / f"made_seed{seed}" / "logs" / "scalars" / "eval" / "return.csv").read_text() == \
             "10000,1000.0\n20000,2000.0\n"
+
+
+def test_rows_that_name_no_critic_still_run_the_fixed_kernel_they_were_measured_with(tmp_path):
+    # the example's default critic is the adaptive one since these rows began; a row that names no critic pins the
+    # fixed kernel, so its command still runs (and, since a run folder refuses a changed config, resumes) its runs
+    from hydra import compose, initialize_config_dir
+
+    skip = "skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"
+    expected = {"plain": "fixed", skip: "fixed", skip + ndi_hopper.ADAPTIVE_CRITIC: "adaptive",
+                skip + "+adaptive-critic+lambda-f-0.1": "adaptive"}
+    config_dir = Path(ndi_hopper.ROOT) / "examples" / "config"
+    with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
+        assert compose("ndi_sac").reward.critic == "adaptive"  # the example's default
+        for row, critic in expected.items():
+            cmd = ndi_hopper.command(row, [0], tmp_path, "Hopper-v5", "made", 1000)
+            assert sum(o.startswith("reward.critic=") for o in cmd) == 1  # one critic per command, no override fight
+            assert compose("ndi_sac", overrides=cmd[2:]).reward.critic == critic, row

@@ -24,6 +24,6 @@ overrides:
   env.max_episode_steps: 1000
   eval.episodes: 5
   density.model: made
-method_overrides:
+method_overrides:  # reward.critic: fixed, the MI critic these runs had (the default until the adaptive critic became it, 2026-12-24)
   ndi: {sac.total_frames: 25000, sac.init_random_frames: 5000, sac.frames_per_batch: 1000, eval.interval: 5000,
-        reward.lambda_f: 0.005}
+        reward.lambda_f: 0.005, reward.critic: fixed}

@@ -24,5 +24,5 @@ overrides:
   eval.interval: 1000
   eval.episodes: 5
   checkpoint.interval: 5000
-method_overrides:
-  ndi: {demonstrations.num_trajectories: 1}
+method_overrides:  # reward.critic: fixed, the MI critic these runs had (the default until the adaptive critic became it, 2026-12-24)
+  ndi: {demonstrations.num_trajectories: 1, reward.critic: fixed}

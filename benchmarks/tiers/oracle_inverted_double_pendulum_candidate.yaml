@@ -25,3 +25,4 @@ overrides:
   eval.episodes: 5
   checkpoint.interval: 5000
   demonstrations.num_trajectories: 1
+  reward.critic: fixed  # the MI critic these runs had (the default until the adaptive critic became it, 2026-12-24)

@@ -21,6 +21,6 @@ overrides:
   sac.frames_per_batch: 50
   eval.interval: 1000
   eval.episodes: 5
-method_overrides:
+method_overrides:  # reward.critic: fixed, the MI critic these runs had (the default until the adaptive critic became it, 2026-12-24)
   sac: {checkpoint.interval: 5000}
-  ndi: {demonstrations.num_trajectories: 1, checkpoint.interval: 5000}
+  ndi: {demonstrations.num_trajectories: 1, checkpoint.interval: 5000, reward.critic: fixed}

@@ -23,3 +23,4 @@ overrides:
   density.model: made
   demonstrations.num_trajectories: 1
   checkpoint.interval: 5000
+  reward.critic: fixed  # the MI critic these runs had (the default until the adaptive critic became it, 2026-12-24)

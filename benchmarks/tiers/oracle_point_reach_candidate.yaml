@@ -27,3 +27,4 @@ overrides:
   eval.episodes: 5
   demonstrations.num_trajectories: 1
   checkpoint.interval: 5000
+  reward.critic: fixed  # the MI critic these runs had (the default until the adaptive critic became it, 2026-12-24)

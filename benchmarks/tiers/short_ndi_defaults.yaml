@@ -20,5 +20,5 @@ overrides:
   demonstrations.num_trajectories: 1
   env.max_episode_steps: 1000
   eval.episodes: 5
-method_overrides:
-  ndi: {sac.total_frames: 25000, eval.interval: 5000}
+method_overrides:  # reward.critic: fixed, the MI critic these runs had (the default until the adaptive critic became it, 2026-12-24)
+  ndi: {sac.total_frames: 25000, eval.interval: 5000, reward.critic: fixed}

@@ -24,7 +24,7 @@ from torchrl_ndi.density import MADE
 from torchrl_ndi.envs import POINT_REACH_ID, make_env, make_point_reach_expert
 from torchrl_ndi.objectives import DensityNLLLoss
 from torchrl_ndi.training import SACUpdater, evaluate_policy, fit_density
-from torchrl_ndi.transforms import DensityRewardShape, GaussianKernelCritic, ndi_reward
+from torchrl_ndi.transforms import AdaptiveKernelCritic, DensityRewardShape, ndi_reward
 
 torch.manual_seed(0)
 demos = expert_demonstrations(POINT_REACH_ID, num_trajectories=1, seed=0)
@@ -56,13 +56,14 @@ ax.set_title("log q(s, a=(1, 1)) and the demonstration")
 # ------------------------------
 # The reward transform is a ``Compose`` of ``DensityReward`` (log q through the robust
 # ``DensityRewardShape``: about 0 to -1 on the expert's pairs, sloped everywhere, bounded
-# below at -13.8), ``MIReward`` (lambda_f * r_f with the fixed Gaussian-kernel critic, its
+# below at -13.8), ``MIReward`` (lambda_f * r_f with the examples' default critic, the Gaussian
+# kernel at the NWJ optimum of the policy's recent transitions, refitted as they change; its
 # marginals the last transitions written) and ``AbsorbingStateReward`` (falling off the table
 # is worth, forever, the lower of the perturbed expert's median reward and a uniform random
 # policy's 5 % quantile). It runs when the replay buffer is sampled, so the buffer holds the
 # env's raw transitions.
 env = make_env(POINT_REACH_ID, seed=0)
-critic = GaussianKernelCritic(2)
+critic = AdaptiveKernelCritic(2)
 critic.fit_standardization(demos["observation"])
 shape = DensityRewardShape.from_demonstrations(density, demos, random_transitions=random_policy_transitions(env))
 reward = ndi_reward(density, critic, lambda_f=0.005, reward_shape=shape)

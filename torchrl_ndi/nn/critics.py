@@ -188,7 +188,7 @@ class AdaptiveKernelCritic(GaussianKernelCritic):
 
     Why: the appendix notes that the SAELBO's slack shrinks as the critic nears the optimal one
     (``f* = 1 + log p(s' | s) / p(s')``), and a fixed critic's scale decides how much ``lambda_f``
-    weighs. The default fixed kernel (bandwidth 1, offset 1) is a loose bound: on Hopper-v5 its
+    weighs. The fixed kernel (bandwidth 1, offset 1) is a loose bound: on Hopper-v5 its
     ``r_f`` spans about 0.7 nats (5 %-95 %) over a policy's own transitions, against about
     5 nats for this critic, whose offset makes ``exp f / e`` the kernel density of a state
     relative to the policy's average one (as :meth:`GaussianKernelCritic.density_ratio_on_grid`
