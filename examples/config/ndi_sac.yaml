@@ -31,8 +31,8 @@ density:
 reward:
   lambda_f: 0.005       # MI reward weight (paper, MuJoCo)
   critic: adaptive      # adaptive: the Gaussian kernel at the NWJ optimum of the policy's recent transitions, no
-                        # parameter to choose per task; the tightest bound of its family, so lambda_f weighs as the
-                        # paper's Table 7 implies, and at 0.005 it matched the fixed kernel on PointReach, Inverted(Double)
+                        # parameter to choose per task; the tightest bound of its family, so lambda_f has the scale
+                        # the paper's weights imply, and at 0.005 it matched the fixed kernel on PointReach, Inverted(Double)
                         # Pendulum and Hopper (docs: design) | fixed: Gaussian kernel of the bandwidth below (the default
                         # until 2026-12-24, a loose bound) | learned: NWJ-trained network
   bandwidth: 1.0        # fixed critic: kernel width in state std-devs
