@@ -1,11 +1,12 @@
 """The adaptive kernel MI critic against the fixed kernel at the paper's lambda_f = 0.005 (issue 15).
 
-At ``lambda_f = 0.1`` only the adaptive critic (``reward.critic=adaptive``) hurts Hopper-v5 as the paper's
-Table 7 does (``benchmarks/results/ndi_hopper``, its Table 7 section); this reads whether it costs task return
-at the paper's weight on the oracle tiers' tasks, from their committed sweep results, the evidence on which it
-became the default critic: each task's rows of the then-default fixed kernel (``reward.critic=fixed``, in the
-``*_candidate`` sweeps, setting ``reward.occupancy_entropy=0.0``: the default) beside the adaptive critic's
-(``benchmarks/tiers/oracle_*_adaptive_critic.yaml``), the same seeds, budget and other settings. Per density model: the final normalised score of each seed, Welch's two-sided
+Only the adaptive critic (``reward.critic=adaptive``) gives ``lambda_f`` the scale the paper's weights imply
+(``benchmarks/results/mi_scale.md``: at 0.1 it moves the reward by 0.52 a step, the fixed kernel by 0.07); this
+reads whether it costs task return at the paper's 0.005 on the oracle tiers' tasks, from their committed sweep
+results, the evidence on which it became the default critic: each task's rows of the then-default fixed kernel
+(``reward.critic=fixed``, in the ``*_candidate`` sweeps, setting ``reward.occupancy_entropy=0.0``: the default)
+beside the adaptive critic's (``benchmarks/tiers/oracle_*_adaptive_critic.yaml``), the same seeds, budget and
+other settings. Per density model: the final normalised score of each seed, Welch's two-sided
 test of the two rows' seeds, the mean steps to 0.9 of the expert's score, and, where both sweeps wrote
 per-seed results (``seeds.csv``), each seed's steps and how many evaluations held the level.
 
@@ -23,7 +24,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from sac_throughput import report_header  # noqa: E402
 
 from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
-from torchrl_ndi.sweeps import RunSpec  # noqa: E402
+from torchrl_ndi.sweeps import setting_folder  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 #: (task, results folder of the fixed-kernel sweep, of the adaptive critic's)
@@ -45,8 +46,7 @@ def _rows(path: Path) -> list[dict[str, str]]:
 
 def final_scores(folder: Path, setting: str) -> dict[int, float]:
     """``{seed: final normalised score}`` of a sweep's finished runs of one setting (its ``runs.csv``)."""
-    # the setting's folder name in a run id, as the sweep wrote it (RunSpec.run_id: slugged, long ones hashed)
-    slug = RunSpec("ndi", "task", 0, dict(pair.split("=", 1) for pair in setting.split(","))).run_id.split("/")[2]
+    slug = setting_folder(setting)  # the setting's folder in the run ids, as the sweep wrote them
     found = {}
     for row in _rows(folder / "runs.csv"):
         *_, run_setting, seed = row["run"].split("/")

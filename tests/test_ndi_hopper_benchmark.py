@@ -186,7 +186,7 @@ def test_rows_that_name_no_critic_still_run_the_fixed_kernel_they_were_measured_
     skip = "skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"
     expected = {"plain": "fixed", skip: "fixed", skip + ndi_hopper.ADAPTIVE_CRITIC: "adaptive",
                 skip + "+adaptive-critic+lambda-f-0.1": "adaptive"}
-    config_dir = Path(ndi_hopper.ROOT) / "examples" / "config"
+    config_dir = ndi_hopper.ROOT / "examples" / "config"
     with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
         assert compose("ndi_sac").reward.critic == "adaptive"  # the example's default
         for row, critic in expected.items():

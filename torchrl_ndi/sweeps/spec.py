@@ -13,7 +13,8 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-__all__ = ["METHOD_SCRIPTS", "LOCKSTEP_SCRIPTS", "RunSpec", "SweepSpec", "default_examples_dir", "lockstep_command"]
+__all__ = ["METHOD_SCRIPTS", "LOCKSTEP_SCRIPTS", "RunSpec", "SweepSpec", "default_examples_dir", "lockstep_command",
+           "setting_folder"]
 
 #: The example script behind each method name, in ``examples/``.
 METHOD_SCRIPTS: dict[str, str] = {
@@ -69,6 +70,20 @@ def _slug(value: Any) -> str:
     return re.sub(r"[^A-Za-z0-9._=+-]+", "-", str(value)).strip("-")
 
 
+def setting_folder(setting_name: str) -> str:
+    """The folder of a setting in a run id: :attr:`RunSpec.setting_name` slugged, long ones hashed.
+
+    Examples:
+        >>> from torchrl_ndi.sweeps import setting_folder
+        >>> setting_folder("density.model=made,reward.critic=adaptive")
+        'density.model=made-reward.critic=adaptive'
+    """
+    setting = _slug(setting_name)
+    if len(setting) > 80:
+        setting = setting[:60] + "-" + hashlib.sha1(setting.encode()).hexdigest()[:10]
+    return setting
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """One run of a sweep: a method on a task with a seed and Hydra overrides.
@@ -96,10 +111,7 @@ class RunSpec:
     @property
     def run_id(self) -> str:
         """A stable folder name: ``method/env/setting/seedN`` (long settings hashed)."""
-        setting = _slug(self.setting_name)
-        if len(setting) > 80:
-            setting = setting[:60] + "-" + hashlib.sha1(setting.encode()).hexdigest()[:10]
-        return f"{self.method}/{_slug(self.env)}/{setting}/seed{self.seed}"
+        return f"{self.method}/{_slug(self.env)}/{setting_folder(self.setting_name)}/seed{self.seed}"
 
     def command(self, python: str, run_dir: Path, examples_dir: Path) -> list[str]:
         """The command line: the method's script, its run folder, the overrides."""
