@@ -9,6 +9,7 @@
 - eval.interval=10000
 - checkpoint.interval=10000
 - progress=false
+- reward.critic=fixed
 - density.min_updates=16000
 - reward.absorbing_reward=off_support
 - reward.absorbing_relative=true

@@ -9,6 +9,7 @@
 - eval.interval=10000
 - checkpoint.interval=10000
 - progress=false
+- reward.critic=fixed
 - reward.absorbing_reward=off_support
 - reward.absorbing_relative=true
 - reward.shape=log_soft_floor
