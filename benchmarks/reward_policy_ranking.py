@@ -66,6 +66,14 @@ from sac_throughput import report_header  # noqa: E402
 log = logging.getLogger("reward_policy_ranking")
 
 
+def standing_action(obs, num_joints: int):
+    """A joint-space PD controller that holds a hopping robot's joints at 0 (stands still; unclipped).
+
+    Hopper's and Walker2d's observations hold the joint angles at ``[2, 2 + n)`` and their
+    velocities in the last ``n`` entries; works on numpy arrays and torch tensors alike."""
+    return -5.0 * obs[..., 2:2 + num_joints] - 0.3 * obs[..., -num_joints:]
+
+
 def _policies(env: gym.Env, expert, rng: np.random.Generator) -> dict:
     """name -> a function obs -> action; joint-space PD 'stand' is for the hopping tasks."""
     low, high = env.action_space.low, env.action_space.high
@@ -83,9 +91,7 @@ def _policies(env: gym.Env, expert, rng: np.random.Generator) -> dict:
         return lambda obs: (rng.uniform(low, high) if rng.random() < p else expert_action(obs))
 
     def stand(obs, noise=0.0):
-        n = low.shape[0]
-        a = -5.0 * obs[2:2 + n] - 0.3 * obs[-n:]
-        return np.clip(a + noise * rng.standard_normal(n), low, high)
+        return np.clip(standing_action(obs, low.shape[0]) + noise * rng.standard_normal(low.shape), low, high)
 
     pols = {"expert": expert_action}
     pols |= {f"expert+noise{s}": noisy(s) for s in (0.1, 0.3, 0.6, 1.0)}
