@@ -173,15 +173,15 @@ VARIANTS["skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"
 VARIANTS["skip-50+fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"] = [
     *VARIANTS["fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"],
     "demonstrations.skip_first_steps=50"]
-# the MADE skip row without the entropy term (the paper's reward, shaped): the skip row's runs settle into a steady
-# gait below the expert's (seed 1: 0.75-0.87 from 550k to 840k), and under their own reward that gait is worth
-# nearly what the expert's is, its lower log q bought back by its more spread occupancy, while without the term
-# the expert leads it in every pair of episodes and the skip alone keeps standing still far below both
-# (benchmarks/results/ndi_hopper/imitation_return_gap.md): at the objective's weight the measured entropy is
-# mode-covering toward the fitted density, wider than one demonstration's gait
+# the MADE skip row without the entropy term (the paper's reward, shaped): the term's ablation on the plain row that
+# hops. Under each skip run's own reward the expert's fresh episodes outscore the run's best policy at every entropy
+# weight rescored (0-1; benchmarks/results/ndi_hopper/imitation_return_gap.md); for MADE the expert's lead without
+# the term is larger on two seeds of three (668 and 1291 a 1000-step episode against 206 and 697 at weight 1) and
+# the same on the third, and without it standing still still earns a density reward of -6.2 to -7.1 a step, where
+# the runs' policies earn -0.9 to -1.7
 VARIANTS["skip-50+log-soft-floor+ceiling+off-support-relative"] = [
     *VARIANTS["log-soft-floor+ceiling+off-support-relative"], "demonstrations.skip_first_steps=50"]
-# Table 7's too-large MI weight on plain NDI, now that a plain row hops (the MADE skip row above: 0.67-0.72 at
+# Table 7's too-large MI weight on plain NDI, now that a plain row hops (the MADE skip row with the entropy term: 0.67-0.72 at
 # 300k at the paper's 0.005): lambda_f = 0.1 with the rows' fixed kernel critic (ROW_CRITIC), whose r_f moves the
 # reward by about 0.07 a step at that weight, and with the tight adaptive critic, 0.52 a step
 # (benchmarks/results/mi_scale.md)
