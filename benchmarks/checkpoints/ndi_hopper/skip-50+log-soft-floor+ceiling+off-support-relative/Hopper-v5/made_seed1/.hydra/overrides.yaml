@@ -1,0 +1,17 @@
+- env.name=Hopper-v5
+- density.model=made
+- sac.total_frames=300000
+- seed=1
+- logger.log_dir=/root/runs/ndi_hopper
+- logger.exp_name=skip-50+log-soft-floor+ceiling+off-support-relative
+- threads=1
+- env.max_episode_steps=1000
+- eval.interval=10000
+- checkpoint.interval=10000
+- progress=false
+- reward.critic=fixed
+- reward.absorbing_reward=off_support
+- reward.absorbing_relative=true
+- reward.shape=log_soft_floor
+- reward.ceiling_quantile=0.99
+- demonstrations.skip_first_steps=50
