@@ -66,7 +66,7 @@ class Group:
     name: str
     returns: np.ndarray
     lengths: np.ndarray
-    evaluation: np.ndarray  # imitation return as the run's evaluations score it
+    evaluation: np.ndarray  # imitation return as the run's evaluations score it (the demonstration: its parts' sum)
     sums: dict[str, np.ndarray]  # per-episode sums of each part
 
     def imitation(self, entropy_scale: float = 1.0) -> np.ndarray:
@@ -106,7 +106,7 @@ class StandingController:
 @torch.no_grad()
 def episode_sums(reward: RunReward, transitions: TensorDictBase, lengths: list[int], max_steps: int) -> dict:
     """Each episode's sum of each part of the run's reward, the pooled transitions their own marginals."""
-    per_step = {part: torch.zeros(transitions.shape[0]) for part in PARTS}
+    per_step = {part: torch.zeros(transitions.shape[0]) for part in ("density", "MI", "entropy")}
     fall_charge = torch.zeros(len(lengths))
     for part in reward.transform:
         if isinstance(part, DensityReward):
@@ -137,9 +137,10 @@ def score_demonstration(reward: RunReward, max_steps: int) -> Group:
     demos = reward.demos
     sums = episode_sums(reward, demos, [demos.shape[0]], max_steps)
     sums["fall"] = np.zeros(1)  # it did not fall: it is shorter than the limit by the steps skipped
-    total = sum(v for v in sums.values())
-    return Group("demonstration (fitted pairs)", np.array([demos["next", "reward"].sum().item()]),
-                 np.array([demos.shape[0]]), total, sums)
+    group = Group("demonstration (fitted pairs)", np.array([demos["next", "reward"].sum().item()]),
+                  np.array([demos.shape[0]]), np.zeros(1), sums)
+    group.evaluation = group.imitation()  # no evaluation scores it: the column shows its parts' sum
+    return group
 
 
 def evaluation_log_correlation(run_dir: Path, max_steps: int) -> tuple[float, int, float, int]:

@@ -66,9 +66,11 @@ def test_rescoring_the_entropy_weight_moves_only_the_entropy_part(reward):
 def test_the_demonstration_is_one_episode_of_its_own_length_without_a_fall(reward):
     group = irg.score_demonstration(reward, max_steps=1000)
     assert group.lengths.tolist() == [reward.demos.shape[0]] and group.sums["fall"].tolist() == [0.0]
-    total = sum(group.sums[p] for p in irg.PARTS)
-    np.testing.assert_allclose(group.imitation(), total, rtol=1e-6)
-    assert group.per_step("density") == pytest.approx(float(group.sums["density"][0]) / reward.demos.shape[0])
+    # the density part is the run's shaped log q of the demonstration's own pairs, computed here without the script
+    with torch.no_grad():
+        shaped = reward.shape(reward.density.log_prob(reward.demos["observation"], reward.demos["action"]))
+    assert group.per_step("density") == pytest.approx(shaped.mean().item(), rel=1e-5)
+    assert group.evaluation.tolist() == group.imitation().tolist()  # no evaluation scores it: its parts' sum
 
 
 def test_win_probability_counts_pairs_and_halves_ties():
