@@ -3,6 +3,9 @@
     # one run (resumable: re-run the same command after an interruption)
     python benchmarks/learner_vs_sb3.py run --impl ours --env Hopper-v5 --seed 0 --frames 300000 --out /root/learner
     python benchmarks/learner_vs_sb3.py run --impl sb3  --env Hopper-v5 --seed 0 --frames 300000 --out /root/learner
+    # the fast path's equivalence check at this horizon: ours on TorchRL's own SACLoss (``ours-reference``)
+    python benchmarks/learner_vs_sb3.py run --impl ours --tag reference --env Hopper-v5 --seed 0 --frames 300000 \
+        --out /root/learner --override sac.implementation=torchrl sac.optimizer_layout=separate sac.lean_policy=false
     # copy the curves of every finished or partial run under --out into --results/curves/, then
     # write the table, curves and Welch tests of all the curves there (earlier sessions' included)
     python benchmarks/learner_vs_sb3.py report /root/learner --results benchmarks/results/learner_vs_sb3
@@ -130,6 +133,10 @@ def report(args: argparse.Namespace) -> None:
     _, _, lines = report_header("Our SAC against Stable-Baselines3's SAC (issue 15)", "learner_vs_sb3.py", threads=1)
     lines += ["", "- `sb3`: Stable-Baselines3's SAC on the env's own reward",
               "- `ours`: the library's default SAC (`examples/train_expert.py`) on the env's own reward: the oracle",
+              "- `ours-reference`: the same with TorchRL's own `SACLoss`, three Adam optimisers and the actor itself "
+              "as the collection policy (`--tag reference --override sac.implementation=torchrl "
+              "sac.optimizer_layout=separate sac.lean_policy=false`): the fast path's equivalence check at this "
+              "horizon",
               "- the curves are copies under `curves/<env>/<impl>/seed<N>/`; the seed-0 runs of 2026-12-16 (to "
               "210k and 240k steps, and NDI runs beside them) were reported before copies were kept: their table "
               "is in this file's history at commit 3fedef2",
@@ -173,24 +180,14 @@ def report(args: argparse.Namespace) -> None:
                 cells.append(f"{statistics.fmean(vals):.0f} [{min(vals):.0f}, {max(vals):.0f}] (n={len(vals)})"
                              if vals else "")
             lines.append(f"| {step} | " + " | ".join(cells) + " |")
-        # per run: the mean of its curve over the evaluations it shares with SB3's runs (area under the curve)
-        if "sb3" in impls:
-            lines += ["", "Mean of each run's curve over the evaluations that it and every SB3 run reached, and a "
-                          "two-sided Welch t-test of those means against SB3's (2+ seeds each):", ""]
-            for n in names:
-                if n == "sb3":
-                    continue
-                runs = list(impls[n].values()) + list(impls["sb3"].values())
-                common = sorted(set.intersection(*(set(c) for c in runs)))
-                if not common:
-                    continue
-                auc = {m: [statistics.fmean(c[x] for x in common) for c in impls[m].values()] for m in (n, "sb3")}
-                line = (f"- {n} vs sb3, {len(common)} evaluations up to {common[-1]} steps: "
-                        + ", ".join(f"{v:.0f}" for v in auc[n]) + " against " + ", ".join(f"{v:.0f}" for v in auc["sb3"]))
-                if len(auc[n]) >= 2 and len(auc["sb3"]) >= 2:
-                    t = stats.ttest_ind(auc[n], auc["sb3"], equal_var=False)
-                    line += f"; t = {t.statistic:.2f}, p = {t.pvalue:.3f}"
-                lines.append(line)
+        # per run: the mean of its curve over the evaluations it shares with the baseline's runs (area under
+        # the curve): every implementation against SB3's, and a variant of ours (``ours-<tag>``) against ours
+        for base in ("sb3", "ours"):
+            others = [n for n in names if n != base and (base == "sb3" or n.startswith("ours-"))]
+            if base in impls and others:
+                lines += ["", f"Mean of each run's curve over the evaluations that it and every `{base}` run reached, "
+                              f"and a two-sided Welch t-test of those means against `{base}`'s (2+ seeds each):", ""]
+                lines += [line for n in others if (line := _curve_mean_test(impls, n, base, stats))]
         lines.append("")
         for scalar, what in (("train/alpha.csv", "SAC's learned temperature, the last value logged at or "
                               "before each evaluation"),
@@ -202,6 +199,21 @@ def report(args: argparse.Namespace) -> None:
     atomic_write_text("\n".join(commands) + "\n", results / "commands.txt")
     atomic_write_text("\n".join(lines) + "\n", results / "README.md")
     print("\n".join(lines))
+
+
+def _curve_mean_test(impls: dict[str, dict[str, dict[int, float]]], name: str, base: str, stats) -> str:
+    """One line: each run's curve mean over the evaluations every run of ``name`` and ``base`` reached, and Welch's test."""
+    runs = list(impls[name].values()) + list(impls[base].values())
+    common = sorted(set.intersection(*(set(c) for c in runs)))
+    if not common:
+        return ""
+    auc = {m: [statistics.fmean(c[x] for x in common) for c in impls[m].values()] for m in (name, base)}
+    line = (f"- {name} vs {base}, {len(common)} evaluations up to {common[-1]} steps: "
+            + ", ".join(f"{v:.0f}" for v in auc[name]) + " against " + ", ".join(f"{v:.0f}" for v in auc[base]))
+    if len(auc[name]) >= 2 and len(auc[base]) >= 2:
+        t = stats.ttest_ind(auc[name], auc[base], equal_var=False)
+        line += f"; t = {t.statistic:.2f}, p = {t.pvalue:.3f}"
+    return line
 
 
 def _scalar_table(folders: dict[str, dict[str, Path]], name: str, what: str, steps: list[int]) -> list[str]:
