@@ -6,6 +6,9 @@
     # the fast path's equivalence check at this horizon: ours on TorchRL's own SACLoss (``ours-reference``)
     python benchmarks/learner_vs_sb3.py run --impl ours --tag reference --env Hopper-v5 --seed 0 --frames 300000 \
         --out /root/learner --override sac.implementation=torchrl sac.optimizer_layout=separate sac.lean_policy=false
+    # light copies of our runs (no replay buffer) to commit, and back as run folders next session
+    python benchmarks/learner_vs_sb3.py pack /root/learner
+    python benchmarks/learner_vs_sb3.py unpack /root/learner
     # copy the curves of every finished or partial run under --out into --results/curves/, then
     # write the table, curves and Welch tests of all the curves there (earlier sessions' included)
     python benchmarks/learner_vs_sb3.py report /root/learner --results benchmarks/results/learner_vs_sb3
@@ -40,10 +43,13 @@ from sac_throughput import report_header  # noqa: E402
 
 from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
 from torchrl_ndi.sweeps.report import read_scalar_csv  # noqa: E402
+from torchrl_ndi.training import checkpoint_frames, pack_run, unpack_run  # noqa: E402
 EVAL_INTERVAL, EVAL_EPISODES, RANDOM_FRAMES, CHECKPOINT_INTERVAL = 10_000, 5, 1000, 25_000
 #: The scalars a report copies from each run folder (the first, the return curve, lists the run).
 COPIED = ("eval/return.csv", "train/alpha.csv", "eval/imitation_return.csv")
 CURVE = SCALARS / COPIED[0]
+#: Where ``pack`` writes light copies of our runs (``<env>/<impl>/seed<N>``), committed so runs resume.
+PACKS = ROOT / "benchmarks" / "checkpoints" / "learner_vs_sb3"
 
 
 def run_dir(out: Path, impl: str, env: str, seed: int, tag: str) -> Path:
@@ -254,6 +260,33 @@ def _plot(impls: dict[str, dict[str, dict[int, float]]], title: str, path: Path)
     plt.close(fig)
 
 
+def pack(args: argparse.Namespace) -> None:
+    """Light copies (no replay buffer) of our runs' folders under OUT into ``--into``, to commit, so that a run
+    goes on next session when OUT is gone (``unpack``). SB3's runs keep their own checkpoint format and are not
+    packed."""
+    out, into = Path(args.out_dir), Path(args.into)
+    for run in sorted(out.glob("*/ours*/seed*")):
+        if checkpoint_frames(run) is None:
+            print(f"{run}: no checkpoint, not packed")
+            continue
+        dest = pack_run(run, into / run.relative_to(out))
+        print(f"{run}: checkpoint at {checkpoint_frames(dest)} frames in {dest}")
+
+
+def unpack(args: argparse.Namespace) -> None:
+    """The light copies under ``--into`` back as run folders under OUT, where re-running a run's command resumes
+    it; a run folder already at or beyond its copy is left alone."""
+    into, out = Path(args.into), Path(args.out_dir)
+    for packed in sorted(into.glob("*/ours*/seed*")):
+        target = out / packed.relative_to(into)
+        try:
+            unpack_run(packed, target, overwrite=True)
+        except FileExistsError:  # unpack_run never replaces a folder at or beyond its copy
+            print(f"{target}: left as it is (checkpoint at {checkpoint_frames(target)} frames)")
+            continue
+        print(f"{target}: light checkpoint at {checkpoint_frames(target)} frames")
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
@@ -268,9 +301,14 @@ def main() -> None:
     s = sub.add_parser("report")
     s.add_argument("out_dir", nargs="?", default="", help="folder of the runs (omit to report the committed curves only)")
     s.add_argument("--results", default=str(ROOT / "benchmarks" / "results" / "learner_vs_sb3"))
+    for name, what in (("pack", "light copies of our runs' folders, to commit"),
+                       ("unpack", "the committed light copies back as run folders")):
+        k = sub.add_parser(name, help=what)
+        k.add_argument("out_dir", help="folder of all runs (outside the repository)")
+        k.add_argument("--into", default=str(PACKS))
     args = p.parse_args()
-    if args.command == "report":
-        report(args)
+    if args.command in ("report", "pack", "unpack"):
+        {"report": report, "pack": pack, "unpack": unpack}[args.command](args)
         return
     if args.frames <= 0 or args.frames % EVAL_INTERVAL:
         raise SystemExit(f"--frames must be a positive multiple of {EVAL_INTERVAL}, got {args.frames}")

@@ -3,7 +3,8 @@
     python examples/train_expert.py env=hopper threads=1
 
 The best policy by deterministic evaluation return is kept in the run folder as
-``best_policy.pt``; re-running the same command resumes from ``checkpoint.pt``.
+``best_policy.pt``; re-running the same command resumes from ``checkpoint.pt``, also from a light copy
+(``torchrl_ndi.training.pack_run``: no replay buffer, which the restored policy then refills first).
 """
 from __future__ import annotations
 
@@ -20,6 +21,7 @@ from torchrl_ndi.training import (
     BestPolicyEvaluator,
     Checkpointer,
     finish_run,
+    learning_starts,
     make_collector,
     make_run_logger,
     progress_bar,
@@ -55,15 +57,17 @@ def main(cfg: DictConfig) -> float:
     checkpointer = Checkpointer(run_dir / "checkpoint.pt")
     stateful = {"loss": loss, "replay_buffer": ReplayBufferState(replay_buffer, directory=run_dir / "replay_buffer"), "evaluator": evaluator,
                 **sac.optimizers()}
-    frames = resume_frames(checkpointer, stateful, resume=cfg.checkpoint.resume, env=train_env, seed=cfg.seed)
-    learning_starts = cfg.sac.init_random_frames
+    # a light checkpoint (torchrl_ndi.training.pack_run: a run kept in a repository) has no replay buffer
+    frames = resume_frames(checkpointer, stateful, resume=cfg.checkpoint.resume, env=train_env, seed=cfg.seed,
+                           optional={"replay_buffer"})
     if frames == 0 and cfg.checkpoint.start_from:
-        # a light copy carries no replay buffer: the buffer refills from the restored policy
+        # another folder's light copy: this one starts from its policy, critics and optimisers
         frames = int(Checkpointer(cfg.checkpoint.start_from).restore(stateful, optional={"replay_buffer"})["frames"])
         train_env.set_seed(cfg.seed + frames)
-        learning_starts = frames + cfg.sac.init_random_frames  # refill with the restored policy first
         evaluator.best = -float("inf")  # this run folder has no best_policy.pt yet: the next eval writes one
         log.info("started from the light checkpoint %s at %d frames", cfg.checkpoint.start_from, frames)
+    # without its replay buffer, the restored policy refills it before any update
+    starts = learning_starts(frames, len(replay_buffer), init_random_frames=cfg.sac.init_random_frames)
     logger = make_run_logger(cfg.logger.backend, run_dir, OmegaConf.to_container(cfg, resolve=True),
                              resume_step=frames or None)  # no step logged twice
 
@@ -72,7 +76,7 @@ def main(cfg: DictConfig) -> float:
                                frames_per_batch=cfg.sac.frames_per_batch,
                                init_random_frames=cfg.sac.init_random_frames, device=device,
                                lean_policy=cfg.sac.lean_policy)
-    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=learning_starts)
+    schedule = UpdateSchedule(utd_ratio=cfg.sac.utd_ratio, init_random_frames=starts)
     bar = progress_bar(total=total, initial=frames, desc=f"SAC {cfg.env.name}", disable=not cfg.progress)
     recorder = RunRecorder(evaluator=evaluator, logger=logger, checkpointer=checkpointer, stateful=stateful,
                            eval_interval=cfg.eval.interval, checkpoint_interval=cfg.checkpoint.interval,

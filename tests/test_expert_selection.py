@@ -127,3 +127,37 @@ def test_train_select_export_scripts(tmp_path):
     assert "eval.keep_policies=true" in manifest.command
     shipped = load_expert_policy(POINT_REACH_ID, root=tmp_path / "out")
     assert all(torch.equal(shipped.state_dict()[k], v) for k, v in selected["actor"].items())
+
+
+def test_train_expert_resumes_from_a_light_copy_in_place_and_refills_its_buffer_first(tmp_path):
+    # learner_vs_sb3.py's long runs are kept in the repository between sessions as light copies (issue 15)
+    from torchrl_ndi.training import checkpoint_frames, pack_run, unpack_run
+
+    def train(log_dir: Path, frames: int) -> None:
+        _script("train_expert.py", f"env.name={POINT_REACH_ID}", "env.max_episode_steps=50", f"logger.log_dir={log_dir}",
+                f"sac.total_frames={frames}", "sac.init_random_frames=200", "sac.frames_per_batch=50",
+                "sac.batch_size=32", "sac.hidden_sizes=[32]", "eval.interval=300", "eval.episodes=2",
+                "checkpoint.interval=300", "progress=false", "threads=1", "logger.backend=csv")
+
+    train(tmp_path / "runs", 600)
+    run_dir = tmp_path / "runs" / "expert" / POINT_REACH_ID / "seed0"
+    full = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+    packed = pack_run(run_dir, tmp_path / "repo" / "seed0")
+    (tmp_path / "runs").rename(tmp_path / "gone")  # the machine's disk did not last
+    unpack_run(packed, run_dir)
+    assert checkpoint_frames(run_dir) == 600 and not (run_dir / "replay_buffer").exists()
+    train(tmp_path / "runs", 900)
+    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+    # the buffer holds only what the restored policy collected after the resume, and the run went on
+    assert ckpt["counters"]["frames"] == 900 and ckpt["objects"]["replay_buffer"]["size"] == 300
+    rows = (run_dir / "logs" / "scalars" / "eval" / "return.csv").read_text().split()
+    assert [int(r.split(",")[0]) for r in rows] == [300, 600, 900]
+    # no update during the refill's 200 frames: the actor's loss is logged again only from 800 frames on
+    steps = [int(float(r.split(",")[0])) for r in
+             (run_dir / "logs" / "scalars" / "train" / "loss_actor.csv").read_text().split()]
+    assert max(s for s in steps if s <= 600) == 600 and min(s for s in steps if s > 600) == 800
+    # the restored networks trained on: they moved, by far less than the distance to a fresh initialisation
+    keys = [k for k, v in full["objects"]["loss"].items() if v.is_floating_point() and v.dim() == 2]
+    before = torch.cat([full["objects"]["loss"][k].flatten() for k in keys])
+    after = torch.cat([ckpt["objects"]["loss"][k].flatten() for k in keys])
+    assert 0 < (after - before).norm() < 0.3 * before.norm()
