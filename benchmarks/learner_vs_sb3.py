@@ -43,7 +43,7 @@ from sac_throughput import report_header  # noqa: E402
 
 from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
 from torchrl_ndi.sweeps.report import read_scalar_csv  # noqa: E402
-from torchrl_ndi.training import checkpoint_frames, pack_run, unpack_run  # noqa: E402
+from torchrl_ndi.training import checkpoint_frames, pack_run, unpack_runs  # noqa: E402
 EVAL_INTERVAL, EVAL_EPISODES, RANDOM_FRAMES, CHECKPOINT_INTERVAL = 10_000, 5, 1000, 25_000
 #: The scalars a report copies from each run folder (the first, the return curve, lists the run).
 COPIED = ("eval/return.csv", "train/alpha.csv", "eval/imitation_return.csv")
@@ -276,15 +276,9 @@ def pack(args: argparse.Namespace) -> None:
 def unpack(args: argparse.Namespace) -> None:
     """The light copies under ``--into`` back as run folders under OUT, where re-running a run's command resumes
     it; a run folder already at or beyond its copy is left alone."""
-    into, out = Path(args.into), Path(args.out_dir)
-    for packed in sorted(into.glob("*/ours*/seed*")):
-        target = out / packed.relative_to(into)
-        try:
-            unpack_run(packed, target, overwrite=True)
-        except FileExistsError:  # unpack_run never replaces a folder at or beyond its copy
-            print(f"{target}: left as it is (checkpoint at {checkpoint_frames(target)} frames)")
-            continue
-        print(f"{target}: light checkpoint at {checkpoint_frames(target)} frames")
+    for target, frames, unpacked in unpack_runs(args.into, args.out_dir, pattern="*/ours*/seed*"):
+        print(f"{target}: light checkpoint at {frames} frames" if unpacked
+              else f"{target}: left as it is (checkpoint at {frames} frames)")
 
 
 def main() -> None:

@@ -40,7 +40,7 @@ from torchrl_ndi.experts import reference_returns  # noqa: E402
 from torchrl_ndi.metrics import evaluations_held, steps_to_threshold  # noqa: E402
 from torchrl_ndi.sweeps.report import read_scalar_csv  # noqa: E402
 from torchrl_ndi.training import (checkpoint_frames, load_run_config, lockstep_seed_dirs, pack_run,  # noqa: E402
-                                  register_lockstep_resolver, unpack_run)
+                                  register_lockstep_resolver, unpack_runs)
 
 #: The oracle's committed curves: ``<env>/ours/seed<N>/eval/return.csv`` (``benchmarks/learner_vs_sb3.py``).
 ORACLE_CURVES = ROOT / "benchmarks" / "results" / "learner_vs_sb3" / "curves"
@@ -556,14 +556,9 @@ def _size_mib(folder: Path) -> float:
 def unpack(args) -> None:
     """The packs under ``--into`` back as run folders under OUT, where a rerun of their command resumes
     them; a run folder already at or beyond its pack is left alone."""
-    for packed in sorted(Path(args.into).glob(f"*/{args.env}/*_seed*")):
-        target = Path(args.out) / packed.parent.parent.name / args.env / packed.name
-        try:
-            unpack_run(packed, target, overwrite=True)
-        except FileExistsError:  # unpack_run never replaces a folder at or beyond its pack
-            print(f"{target}: left as it is (checkpoint at {checkpoint_frames(target)} frames)")
-            continue
-        print(f"{target}: light checkpoint at {checkpoint_frames(target)} frames")
+    for target, frames, unpacked in unpack_runs(args.into, args.out, pattern=f"*/{args.env}/*_seed*"):
+        print(f"{target}: light checkpoint at {frames} frames" if unpacked
+              else f"{target}: left as it is (checkpoint at {frames} frames)")
 
 
 def main(argv=None) -> None:

@@ -77,3 +77,27 @@ def assert_training_episodes(run_dir, *, frames: int, max_steps: int, unfinished
     assert all(1 <= v <= max_steps for v in lengths.values()), lengths
     counted = sum(lengths[step] * counts[step] for step in lengths)
     assert frames - unfinished * max_steps <= counted <= frames, (counted, frames)
+
+
+def assert_resumed_from_light_copy(run_dir, full: dict, *, frames: int, resumed_at: int, refill: int,
+                                   eval_steps: list[int]) -> None:
+    """A run resumed at ``resumed_at`` from a light copy (no replay buffer) went on to ``frames``: its buffer holds
+    only what the restored policy collected after the resume, it made no update during the ``refill`` frames, and
+    its networks trained on from ``full`` (its checkpoint before packing), not from a new start."""
+    from pathlib import Path
+
+    run_dir = Path(run_dir)
+    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
+    assert ckpt["counters"]["frames"] == frames and ckpt["objects"]["replay_buffer"]["size"] == frames - resumed_at
+    rows = (run_dir / "logs" / "scalars" / "eval" / "return.csv").read_text().split()
+    assert [int(r.split(",")[0]) for r in rows] == eval_steps
+    # the actor's loss is logged again only once the refill is collected
+    steps = [int(float(r.split(",")[0])) for r in
+             (run_dir / "logs" / "scalars" / "train" / "loss_actor.csv").read_text().split()]
+    assert max(s for s in steps if s <= resumed_at) == resumed_at
+    assert min(s for s in steps if s > resumed_at) == resumed_at + refill
+    # the networks moved, by far less than the distance to a fresh initialisation (about sqrt(2) times their norm)
+    keys = [k for k, v in full["objects"]["loss"].items() if v.is_floating_point() and v.dim() == 2]
+    before = torch.cat([full["objects"]["loss"][k].flatten() for k in keys])
+    after = torch.cat([ckpt["objects"]["loss"][k].flatten() for k in keys])
+    assert 0 < (after - before).norm() < 0.3 * before.norm()

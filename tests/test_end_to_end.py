@@ -10,7 +10,8 @@ import torch
 
 from torchrl_ndi.envs import POINT_REACH_ID
 
-from conftest import assert_beats_random, assert_training_episodes, point_reach_random_returns, run_scripts
+from conftest import (assert_beats_random, assert_resumed_from_light_copy, assert_training_episodes,
+                      point_reach_random_returns, run_scripts)
 
 ROOT = Path(__file__).resolve().parents[1]
 SMALL = [
@@ -155,18 +156,5 @@ def test_a_run_packed_without_its_replay_buffer_resumes_and_refills_it_first(tmp
     assert checkpoint_frames(run_dir) == 600
     proc = _run(tmp_path / "runs", *args, "sac.total_frames=900")
     assert "has no ['replay_buffer']: left as they are" in proc.stderr + proc.stdout
-    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
-    # the buffer holds only what the restored policy collected after the resume, and the run went on
-    assert ckpt["counters"]["frames"] == 900 and ckpt["objects"]["replay_buffer"]["size"] == 300
-    rows = (run_dir / "logs" / "scalars" / "eval" / "return.csv").read_text().split()
-    assert [int(r.split(",")[0]) for r in rows] == [300, 600, 900]
-    # no update before the refill's 200 frames: the actor's loss is logged again only from 800 frames on
-    steps = [int(float(r.split(",")[0])) for r in
-             (run_dir / "logs" / "scalars" / "train" / "loss_actor.csv").read_text().split()]
-    assert max(s for s in steps if s <= 600) == 600 and min(s for s in steps if s > 600) == 800
-    # and the restored networks trained on from the checkpoint, not from a new start: they moved, but by far less
-    # than the distance to a fresh initialisation (about sqrt(2) times their norm)
-    keys = [k for k, v in full["objects"]["loss"].items() if v.is_floating_point() and v.dim() == 2]
-    before = torch.cat([full["objects"]["loss"][k].flatten() for k in keys])
-    after = torch.cat([ckpt["objects"]["loss"][k].flatten() for k in keys])
-    assert 0 < (after - before).norm() < 0.3 * before.norm()
+    # no update before the refill's 200 frames, then the restored networks trained on
+    assert_resumed_from_light_copy(run_dir, full, frames=900, resumed_at=600, refill=200, eval_steps=[300, 600, 900])

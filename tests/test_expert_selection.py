@@ -14,6 +14,8 @@ from torchrl_ndi.envs import POINT_REACH_ID, make_env
 from torchrl_ndi.experts import ExpertManifest, expert_directory, load_expert_policy
 from torchrl_ndi.training import BestPolicyEvaluator, score_policies
 
+from conftest import assert_resumed_from_light_copy
+
 ROOT = Path(__file__).resolve().parents[1]
 FIXTURES = Path(__file__).parent / "data" / "experts"
 
@@ -147,17 +149,5 @@ def test_train_expert_resumes_from_a_light_copy_in_place_and_refills_its_buffer_
     unpack_run(packed, run_dir)
     assert checkpoint_frames(run_dir) == 600 and not (run_dir / "replay_buffer").exists()
     train(tmp_path / "runs", 900)
-    ckpt = torch.load(run_dir / "checkpoint.pt", weights_only=True)
-    # the buffer holds only what the restored policy collected after the resume, and the run went on
-    assert ckpt["counters"]["frames"] == 900 and ckpt["objects"]["replay_buffer"]["size"] == 300
-    rows = (run_dir / "logs" / "scalars" / "eval" / "return.csv").read_text().split()
-    assert [int(r.split(",")[0]) for r in rows] == [300, 600, 900]
-    # no update during the refill's 200 frames: the actor's loss is logged again only from 800 frames on
-    steps = [int(float(r.split(",")[0])) for r in
-             (run_dir / "logs" / "scalars" / "train" / "loss_actor.csv").read_text().split()]
-    assert max(s for s in steps if s <= 600) == 600 and min(s for s in steps if s > 600) == 800
-    # the restored networks trained on: they moved, by far less than the distance to a fresh initialisation
-    keys = [k for k, v in full["objects"]["loss"].items() if v.is_floating_point() and v.dim() == 2]
-    before = torch.cat([full["objects"]["loss"][k].flatten() for k in keys])
-    after = torch.cat([ckpt["objects"]["loss"][k].flatten() for k in keys])
-    assert 0 < (after - before).norm() < 0.3 * before.norm()
+    # no update during the refill's 200 frames, then the restored networks trained on
+    assert_resumed_from_light_copy(run_dir, full, frames=900, resumed_at=600, refill=200, eval_steps=[300, 600, 900])

@@ -27,7 +27,7 @@ import torch
 from torchrl_ndi.atomic_io import atomic_write_text
 from torchrl_ndi.training.checkpoint import Checkpointer
 
-__all__ = ["pack_run", "unpack_run", "checkpoint_frames", "PACK_FILE", "PACK_EXCLUDE", "LIGHT_OMITS"]
+__all__ = ["pack_run", "unpack_run", "unpack_runs", "checkpoint_frames", "PACK_FILE", "PACK_EXCLUDE", "LIGHT_OMITS"]
 
 log = logging.getLogger(__name__)
 
@@ -199,3 +199,46 @@ def unpack_run(packed_dir: str | os.PathLike, run_dir: str | os.PathLike, *, ove
     _write_dir(target, fill)
     log.info("unpacked %s (light checkpoint at %d frames) into %s", packed, frames, target)
     return target
+
+
+def unpack_runs(packed_root: str | os.PathLike, runs_root: str | os.PathLike, *,
+                pattern: str) -> list[tuple[Path, int, bool]]:
+    """:func:`unpack_run` for every pack under ``packed_root`` matching ``pattern``, each to the same relative path
+    under ``runs_root``; returns ``(run folder, its checkpoint's frames, whether it was unpacked)`` for each.
+
+    A run folder already at or beyond its pack is left as it is (and listed with its own frames): a benchmark's
+    ``unpack`` can be run at the start of every session, whether the machine's run folders survived or not.
+
+    Args:
+        packed_root: the folder the packs were written under (e.g. a benchmark's ``benchmarks/checkpoints/<name>``).
+        runs_root: the folder of the run folders.
+
+    Keyword Args:
+        pattern: a :meth:`pathlib.Path.glob` pattern, relative to ``packed_root``, matching the packs.
+
+    Examples:
+        >>> import tempfile, torch
+        >>> from pathlib import Path
+        >>> from torchrl_ndi.training import Checkpointer, pack_run, unpack_runs
+        >>> tmp = Path(tempfile.mkdtemp())
+        >>> run = tmp / "runs" / "Task-v0" / "seed0"
+        >>> _ = Checkpointer(run / "checkpoint.pt").save({"model": torch.nn.Linear(2, 2)}, frames=300)
+        >>> _ = pack_run(run, tmp / "packs" / "Task-v0" / "seed0")
+        >>> [(p.relative_to(tmp).as_posix(), f, u) for p, f, u in unpack_runs(tmp / "packs", tmp / "new", pattern="*/seed*")]
+        [('new/Task-v0/seed0', 300, True)]
+        >>> sorted(torch.load(tmp / "new" / "Task-v0" / "seed0" / "checkpoint.pt")["objects"])
+        ['model']
+        >>> unpack_runs(tmp / "packs", tmp / "new", pattern="*/seed*")[0][1:]  # at its pack already: left as it is
+        (300, False)
+    """
+    packed_root, runs_root = Path(packed_root), Path(runs_root)
+    done = []
+    for packed in sorted(packed_root.glob(pattern)):
+        target = runs_root / packed.relative_to(packed_root)
+        try:
+            unpack_run(packed, target, overwrite=True)
+            unpacked = True
+        except FileExistsError:  # unpack_run never replaces a folder at or beyond its pack
+            unpacked = False
+        done.append((target, checkpoint_frames(target), unpacked))
+    return done
