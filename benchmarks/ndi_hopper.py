@@ -192,6 +192,11 @@ VARIANTS[_SKIP_MADE + "+adaptive-critic+lambda-f-0.1"] = [*VARIANTS[_SKIP_MADE],
 # the adaptive critic at the paper's 0.005: whether it can be the default (where 0.1 then hurts as in Table 7)
 # without costing task return at the weight the paper uses
 VARIANTS[_SKIP_MADE + "+adaptive-critic"] = [*VARIANTS[_SKIP_MADE], "reward.critic=adaptive"]
+# Table 8's acceleration on the two skip rows: the actor pre-trained by BC on the demonstration (100 epochs, the
+# paper's for NDI) before phase 2, which it then collects from its first step; an acceleration, so its own row
+_SKIP_EBM = "skip-50+fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"
+for _name in (_SKIP_MADE, _SKIP_EBM):
+    VARIANTS[_name + "+bc-pretrain"] = [*VARIANTS[_name], "bc_pretrain.epochs=100"]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
 # it the same way, and the pair of rows is the lock-step equivalence check on Hopper
