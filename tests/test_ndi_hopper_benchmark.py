@@ -193,3 +193,23 @@ def test_rows_that_name_no_critic_still_run_the_fixed_kernel_they_were_measured_
             cmd = ndi_hopper.command(row, [0], tmp_path, "Hopper-v5", "made", 1000)
             assert sum(o.startswith("reward.critic=") for o in cmd) == 1  # one critic per command, no override fight
             assert compose("ndi_sac", overrides=cmd[2:]).reward.critic == critic, row
+
+
+def test_bc_pretraining_rows_are_their_skip_twins_plus_table_8s_epochs_and_never_plain(tmp_path):
+    # Table 8's acceleration on the skip rows: the twin's every override plus the paper's 100 epochs, composed into a
+    # config that pre-trains; the report sets these rows apart from plain NDI (never beside the oracle as plain NDI)
+    from hydra import compose, initialize_config_dir
+
+    config_dir = ndi_hopper.ROOT / "examples" / "config"
+    for twin, model in (("skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy", "made"),
+                        ("skip-50+fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+occupancy-entropy",
+                         "ebm")):
+        row = twin + "+bc-pretrain"
+        assert ndi_hopper.VARIANTS[row] == [*ndi_hopper.VARIANTS[twin], "bc_pretrain.epochs=100"]
+        cmd = ndi_hopper.command(row, [0], tmp_path, "Hopper-v5", model, 1000)
+        with initialize_config_dir(config_dir=str(config_dir), version_base="1.3"):
+            cfg = compose("ndi_sac", overrides=cmd[2:])
+        assert cfg.bc_pretrain.epochs == 100 and cfg.demonstrations.skip_first_steps == 50
+        seeds = {0: {10: 100.0, 20: 300.0}, 1: {10: 200.0, 20: 500.0}}
+        lines = ndi_hopper._against_oracle({(twin, model): seeds, (row, model): seeds}, seeds, norm=lambda r: r / 400.0)
+        assert [x.split(",")[0] for x in lines if x.startswith(f"| {twin}")] == [f"| {twin}"]  # the twin, not the row
