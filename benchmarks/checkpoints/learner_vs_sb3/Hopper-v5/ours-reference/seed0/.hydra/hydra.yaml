@@ -145,12 +145,12 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /root/snap43
+    cwd: /root/snap45
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /root/snap43/examples/config
+    - path: /root/snap45/examples/config
       schema: file
       provider: main
     - path: ''

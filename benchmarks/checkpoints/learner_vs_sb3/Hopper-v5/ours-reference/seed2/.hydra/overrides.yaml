@@ -1,0 +1,15 @@
+- env.name=Hopper-v5
+- seed=2
+- threads=1
+- progress=false
+- sac.total_frames=300000
+- sac.init_random_frames=1000
+- sac.frames_per_batch=50
+- sac.batch_size=256
+- sac.utd_ratio=1.0
+- eval.interval=10000
+- eval.episodes=5
+- checkpoint.interval=25000
+- sac.implementation=torchrl
+- sac.optimizer_layout=separate
+- sac.lean_policy=false
