@@ -375,6 +375,40 @@ def _lambda_f_twins(curves: dict, norm) -> list[str]:
             "| twin |", "|---|---|---|---|---|---|---|---|", *lines]
 
 
+#: Table 8's acceleration: the suffix of a row whose actor was pre-trained by BC before phase 2.
+BC_PRETRAIN = "+bc-pretrain"
+#: The earlier level at which a BC-pretraining row is set beside its twin (BC alone scores about 0.34 on Hopper).
+EARLY_LEVEL = 0.75
+
+
+def _bc_pretrain_twins(curves: dict, norm) -> list[str]:
+    """Table 8 on this task: each ``+bc-pretrain`` row beside its plain twin (the same row without pre-training).
+
+    Per seed that both rows ran, on the evaluations both runs of that seed reached: the curve means and the
+    steps to ``EARLY_LEVEL`` and to 0.9. The pre-trained row is an acceleration, so these lines are the only
+    place it meets plain NDI's numbers.
+    """
+    lines = []
+    for (variant, model), row in sorted(curves.items()):
+        twin = curves.get((variant.removesuffix(BC_PRETRAIN), model)) if variant.endswith(BC_PRETRAIN) else None
+        for seed in sorted(set(row) & set(twin or {})):
+            compared = _compare_curves({seed: row[seed]}, {seed: twin[seed]}, norm, min_seeds=1)
+            if compared is None:
+                continue
+            steps, (row_mean,), (twin_mean,), _, (row_to90,), (twin_to90,) = compared
+            early = [_steps_to({k: c[seed][k] for k in steps}, norm, EARLY_LEVEL) for c in (row, twin)]
+            lines.append(f"| {variant.removesuffix(BC_PRETRAIN)}, {model} | {seed} | {len(steps)} ({steps[0]}-{steps[-1]}) "
+                         f"| {row_mean:.0f} | {twin_mean:.0f} | {_to90_text(early)} | {_to90_text([row_to90, twin_to90])} |")
+    if not lines:
+        return []
+    return ["", "## Table 8: BC pretraining against the same row without it", "",
+            "Each +bc-pretrain row (the actor pre-trained by BC on the demonstration, 100 epochs) beside its twin, "
+            "seed by seed, on the evaluations that both runs of the seed reached: curve means, and steps to "
+            f"{EARLY_LEVEL} and to 0.9 normalised score within them (pre-trained, then twin).", "",
+            f"| twin row | seed | evaluations | curve mean, pre-trained | curve mean, twin | steps to {EARLY_LEVEL} "
+            "| steps to 0.9 |", "|---|---|---|---|---|---|---|", *lines]
+
+
 def oracle_curves(env: str) -> dict[int, dict[int, float]]:
     """``{seed: {step: return}}`` of the oracle, the library's SAC on the env's own reward with the same learner
     settings (``benchmarks/learner_vs_sb3.py``'s ``ours`` runs, committed); empty where there are none."""
@@ -479,6 +513,7 @@ def report(args: argparse.Namespace) -> None:
                      + " | " + ", ".join(f"{q_peak[(variant, model)][s]:.0f}" for s in sorted(seeds)) + " |")
     lines += _lockstep_twins(curves, norm)
     lines += _lambda_f_twins(curves, norm)
+    lines += _bc_pretrain_twins(curves, norm)
     lines += _against_oracle(curves, oracle_curves(args.env), norm)
     if hopper:
         lines += ["", "The paper's Table 9 for NDI on Hopper, " + PAPER_TABLE9_NOTE + ": "

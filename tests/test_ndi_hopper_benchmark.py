@@ -213,3 +213,18 @@ def test_bc_pretraining_rows_are_their_skip_twins_plus_table_8s_epochs_and_never
         seeds = {0: {10: 100.0, 20: 300.0}, 1: {10: 200.0, 20: 500.0}}
         lines = ndi_hopper._against_oracle({(twin, model): seeds, (row, model): seeds}, seeds, norm=lambda r: r / 400.0)
         assert [x.split(",")[0] for x in lines if x.startswith(f"| {twin}")] == [f"| {twin}"]  # the twin, not the row
+
+
+def test_bc_pretraining_row_is_set_beside_its_twin_seed_by_seed_on_the_evaluations_both_reached():
+    twin = "skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"
+    pretrained = {0: {10: 300.0, 20: 380.0, 30: 390.0}, 2: {10: 100.0}}
+    plain = {0: {10: 100.0, 20: 200.0, 30: 400.0, 40: 400.0}, 1: {10: 50.0}}
+    curves = {(twin, "made"): plain, (twin + ndi_hopper.BC_PRETRAIN, "made"): pretrained}
+    lines = ndi_hopper._bc_pretrain_twins(curves, norm=lambda r: r / 400.0)
+    [row] = [x for x in lines if x.startswith(f"| {twin}, made |")]  # seed 0 only: the one both rows ran
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    # 10-30 are shared; means (300+380+390)/3 = 357 and (100+200+400)/3 = 233; 0.75 (300) at 10 against 30;
+    # 0.9 (360) at 20 against 30
+    assert cells[1:] == ["0", "3 (10-30)", "357", "233", "10, 30", "20, 30"]
+    # no twin, no line: a pre-trained row is never compared with anything but its own twin
+    assert ndi_hopper._bc_pretrain_twins({(twin + ndi_hopper.BC_PRETRAIN, "made"): pretrained}, norm=abs) == []
