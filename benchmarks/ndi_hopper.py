@@ -195,8 +195,10 @@ VARIANTS[_SKIP_MADE + "+adaptive-critic"] = [*VARIANTS[_SKIP_MADE], "reward.crit
 # Table 8's acceleration on the two skip rows: the actor pre-trained by BC on the demonstration (100 epochs, the
 # paper's for NDI) before phase 2, which it then collects from its first step; an acceleration, so its own row
 _SKIP_EBM = "skip-50+fit-16k-updates+dsm-0.3+log-soft-floor+ceiling+off-support-relative+occupancy-entropy"
+#: Table 8's acceleration: the suffix of a row whose actor was pre-trained by BC before phase 2.
+BC_PRETRAIN = "+bc-pretrain"
 for _name in (_SKIP_MADE, _SKIP_EBM):
-    VARIANTS[_name + "+bc-pretrain"] = [*VARIANTS[_name], "bc_pretrain.epochs=100"]
+    VARIANTS[_name + BC_PRETRAIN] = [*VARIANTS[_name], *VARIANTS["bc-pretrain"]]
 # lock-step twins of rows (issue 20): the same overrides, the row's seeds trained in one process by
 # examples/ndi_sac_lockstep.py; each seed's folder is laid out as its single run's, so the report reads
 # it the same way, and the pair of rows is the lock-step equivalence check on Hopper
@@ -297,6 +299,12 @@ def _compare_curves(first: dict[int, dict[int, float]], second: dict[int, dict[i
     return steps, means[0], means[1], welch, to90[0], to90[1]
 
 
+def _suffix_twin(curves: dict, variant: str, model: str, suffix: str) -> dict | None:
+    """The curves of ``variant``'s twin, the same row without ``suffix``, for ``model``; ``None`` where
+    ``variant`` does not end in ``suffix`` or its twin has no runs."""
+    return curves.get((variant.removesuffix(suffix), model)) if variant.endswith(suffix) else None
+
+
 def _lockstep_twins(curves: dict, norm) -> list[str]:
     """The lock-step equivalence check on this task: each ``+lockstep`` row against its single-run twin.
 
@@ -307,7 +315,7 @@ def _lockstep_twins(curves: dict, norm) -> list[str]:
 
     lines = []
     for (variant, model), lockstep in sorted(curves.items()):
-        twin = curves.get((variant.removesuffix(LOCKSTEP), model)) if variant.endswith(LOCKSTEP) else None
+        twin = _suffix_twin(curves, variant, model, LOCKSTEP)
         seeds = sorted(set(lockstep) & set(twin)) if twin else []
         compared = _compare_curves({s: twin[s] for s in seeds}, {s: lockstep[s] for s in seeds}, norm)
         if compared is None:
@@ -375,8 +383,6 @@ def _lambda_f_twins(curves: dict, norm) -> list[str]:
             "| twin |", "|---|---|---|---|---|---|---|---|", *lines]
 
 
-#: Table 8's acceleration: the suffix of a row whose actor was pre-trained by BC before phase 2.
-BC_PRETRAIN = "+bc-pretrain"
 #: The earlier level at which a BC-pretraining row is set beside its twin (BC alone scores about 0.34 on Hopper).
 EARLY_LEVEL = 0.75
 
@@ -390,7 +396,7 @@ def _bc_pretrain_twins(curves: dict, norm) -> list[str]:
     """
     lines = []
     for (variant, model), row in sorted(curves.items()):
-        twin = curves.get((variant.removesuffix(BC_PRETRAIN), model)) if variant.endswith(BC_PRETRAIN) else None
+        twin = _suffix_twin(curves, variant, model, BC_PRETRAIN)
         for seed in sorted(set(row) & set(twin or {})):
             compared = _compare_curves({seed: row[seed]}, {seed: twin[seed]}, norm, min_seeds=1)
             if compared is None:
