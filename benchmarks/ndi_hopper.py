@@ -391,20 +391,31 @@ def _bc_pretrain_twins(curves: dict, norm) -> list[str]:
     """Table 8 on this task: each ``+bc-pretrain`` row beside its plain twin (the same row without pre-training).
 
     Per seed that both rows ran, on the evaluations both runs of that seed reached: the curve means and the
-    steps to ``EARLY_LEVEL`` and to 0.9. The pre-trained row is an acceleration, so these lines are the only
-    place it meets plain NDI's numbers.
+    steps to ``EARLY_LEVEL`` and to 0.9; under the table, for each row with two or more such seeds, the mean gap
+    of its curve means to the twin's and a paired two-sided t-test of them, seed against seed. The pre-trained
+    row is an acceleration, so these lines are the only place it meets plain NDI's numbers.
     """
-    lines = []
+    from scipy import stats
+
+    lines, paired = [], []
     for (variant, model), row in sorted(curves.items()):
         twin = _suffix_twin(curves, variant, model, BC_PRETRAIN)
+        pairs = []
         for seed in sorted(set(row) & set(twin or {})):
             compared = _compare_curves({seed: row[seed]}, {seed: twin[seed]}, norm, min_seeds=1)
             if compared is None:
                 continue
             steps, (row_mean,), (twin_mean,), _, (row_to90,), (twin_to90,) = compared
+            pairs.append((row_mean, twin_mean))
             early = [_steps_to({k: c[seed][k] for k in steps}, norm, EARLY_LEVEL) for c in (row, twin)]
             lines.append(f"| {variant.removesuffix(BC_PRETRAIN)}, {model} | {seed} | {len(steps)} ({steps[0]}-{steps[-1]}) "
                          f"| {row_mean:.0f} | {twin_mean:.0f} | {_to90_text(early)} | {_to90_text([row_to90, twin_to90])} |")
+        if len(pairs) > 1:
+            gaps = [r - t for r, t in pairs]
+            p = stats.ttest_rel(*zip(*pairs)).pvalue
+            paired.append(f"{variant.removesuffix(BC_PRETRAIN)}, {model}: over {len(pairs)} seeds the pre-trained "
+                          f"curve mean is {sum(gaps) / len(gaps):+.0f} on average (paired t-test of the seeds' "
+                          f"curve means, two-sided: p = {p:.2f}).")
     if not lines:
         return []
     return ["", "## Table 8: BC pretraining against the same row without it", "",
@@ -412,7 +423,7 @@ def _bc_pretrain_twins(curves: dict, norm) -> list[str]:
             "seed by seed, on the evaluations that both runs of the seed reached: curve means, and steps to "
             f"{EARLY_LEVEL} and to 0.9 normalised score within them (pre-trained, then twin).", "",
             f"| twin row | seed | evaluations | curve mean, pre-trained | curve mean, twin | steps to {EARLY_LEVEL} "
-            "| steps to 0.9 |", "|---|---|---|---|---|---|---|", *lines]
+            "| steps to 0.9 |", "|---|---|---|---|---|---|---|", *lines, *(["", *paired] if paired else [])]
 
 
 def oracle_curves(env: str) -> dict[int, dict[int, float]]:

@@ -226,5 +226,13 @@ def test_bc_pretraining_row_is_set_beside_its_twin_seed_by_seed_on_the_evaluatio
     # 10-30 are shared; means (300+380+390)/3 = 357 and (100+200+400)/3 = 233; 0.75 (300) at 10 against 30;
     # 0.9 (360) at 20 against 30
     assert cells[1:] == ["0", "3 (10-30)", "357", "233", "10, 30", "20, 30"]
+    assert not [x for x in lines if "paired t-test" in x]  # one shared seed: no test
+    # two shared seeds, each on its own shared evaluations: gaps 356.7 - 233.3 = 123.3 and 100 - 50 = 50, mean +87;
+    # the paired test is the one-sample t-test of the gaps (mean 86.7, sd 51.9: t = 2.36, p = 0.25)
+    pretrained[1] = {10: 100.0, 20: 0.0}
+    lines = ndi_hopper._bc_pretrain_twins(curves, norm=lambda r: r / 400.0)
+    assert len([x for x in lines if x.startswith(f"| {twin}, made |")]) == 2
+    [summary] = [x for x in lines if "paired t-test" in x]
+    assert summary.startswith(f"{twin}, made: over 2 seeds") and "+87 on average" in summary and "p = 0.25" in summary
     # no twin, no line: a pre-trained row is never compared with anything but its own twin
     assert ndi_hopper._bc_pretrain_twins({(twin + ndi_hopper.BC_PRETRAIN, "made"): pretrained}, norm=abs) == []
