@@ -1,6 +1,6 @@
 - env.name=Hopper-v5
 - density.model=made
-- sac.total_frames=300000
+- sac.total_frames=1000000
 - seed=0
 - logger.log_dir=/root/runs/ndi_hopper
 - logger.exp_name=skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy
@@ -9,10 +9,10 @@
 - eval.interval=10000
 - checkpoint.interval=10000
 - progress=false
+- reward.critic=fixed
 - reward.absorbing_reward=off_support
 - reward.absorbing_relative=true
 - reward.shape=log_soft_floor
 - reward.ceiling_quantile=0.99
 - reward.occupancy_entropy=1.0
 - demonstrations.skip_first_steps=50
-- sac.total_frames=1000000

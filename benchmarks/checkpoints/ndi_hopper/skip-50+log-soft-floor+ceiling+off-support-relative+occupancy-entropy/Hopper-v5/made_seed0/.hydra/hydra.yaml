@@ -114,7 +114,7 @@ hydra:
     task:
     - env.name=Hopper-v5
     - density.model=made
-    - sac.total_frames=300000
+    - sac.total_frames=1000000
     - seed=0
     - logger.log_dir=/root/runs/ndi_hopper
     - logger.exp_name=skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy
@@ -123,17 +123,17 @@ hydra:
     - eval.interval=10000
     - checkpoint.interval=10000
     - progress=false
+    - reward.critic=fixed
     - reward.absorbing_reward=off_support
     - reward.absorbing_relative=true
     - reward.shape=log_soft_floor
     - reward.ceiling_quantile=0.99
     - reward.occupancy_entropy=1.0
     - demonstrations.skip_first_steps=50
-    - sac.total_frames=1000000
   job:
     name: ndi_sac
     chdir: false
-    override_dirname: checkpoint.interval=10000,demonstrations.skip_first_steps=50,density.model=made,env.max_episode_steps=1000,env.name=Hopper-v5,eval.interval=10000,logger.exp_name=skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy,logger.log_dir=/root/runs/ndi_hopper,progress=false,reward.absorbing_relative=true,reward.absorbing_reward=off_support,reward.ceiling_quantile=0.99,reward.occupancy_entropy=1.0,reward.shape=log_soft_floor,sac.total_frames=1000000,sac.total_frames=300000,seed=0,threads=1
+    override_dirname: checkpoint.interval=10000,demonstrations.skip_first_steps=50,density.model=made,env.max_episode_steps=1000,env.name=Hopper-v5,eval.interval=10000,logger.exp_name=skip-50+log-soft-floor+ceiling+off-support-relative+occupancy-entropy,logger.log_dir=/root/runs/ndi_hopper,progress=false,reward.absorbing_relative=true,reward.absorbing_reward=off_support,reward.ceiling_quantile=0.99,reward.critic=fixed,reward.occupancy_entropy=1.0,reward.shape=log_soft_floor,sac.total_frames=1000000,seed=0,threads=1
     id: ???
     num: ???
     config_name: ndi_sac
@@ -147,12 +147,12 @@ hydra:
   runtime:
     version: 1.3.8
     version_base: '1.3'
-    cwd: /root/snap34
+    cwd: /root/snap45
     config_sources:
     - path: hydra.conf
       schema: pkg
       provider: hydra
-    - path: /root/snap34/examples/config
+    - path: /root/snap45/examples/config
       schema: file
       provider: main
     - path: ''
