@@ -272,6 +272,11 @@ def _to90_held_text(curve: dict[int, float], norm, level: float = 0.9) -> str:
     return "not yet" if after == 0 else f"{steps[-after]} (held {held} of {after})"
 
 
+def _fraction_text(score: float) -> str:
+    """A normalised score to three places, rounded down, so that a score below 0.9 never reads as 0.90."""
+    return f"{math.floor(score * 1000) / 1000:.3f}"
+
+
 def _to90_text(to90: list[int | None]) -> str:
     return ", ".join("not yet" if t is None else str(t) for t in to90)
 
@@ -518,14 +523,14 @@ def report(args: argparse.Namespace) -> None:
               "reward_diagnostic.md); the "
               "occupancy-entropy rows add a term that is positive where the policy's states are more spread "
               "than the expert's.", "",
-              "| row | seeds | last step | last return per seed | best return per seed | steps to 0.9 per seed "
+              "| row | seeds | last step | last return per seed | best return per seed (normalised, rounded down) | steps to 0.9 per seed "
               "(evaluations from there on at or above 0.9) | peak Q per seed |",
               "|---|---|---|---|---|---|---|"]
     for (variant, model), seeds in sorted(curves.items()):
         last = {s: max(c) for s, c in seeds.items()}
         lines.append(f"| {variant}, {model} | {len(seeds)} | {', '.join(str(last[s]) for s in sorted(seeds))} | "
                      + ", ".join(f"{seeds[s][last[s]]:.0f}" for s in sorted(seeds)) + " | "
-                     + ", ".join(f"{max(seeds[s].values()):.0f} ({norm(max(seeds[s].values())):.2f})" for s in sorted(seeds))
+                     + ", ".join(f"{max(seeds[s].values()):.0f} ({_fraction_text(norm(max(seeds[s].values())))})" for s in sorted(seeds))
                      + " | " + ", ".join(_to90_held_text(seeds[s], norm) for s in sorted(seeds))
                      + " | " + ", ".join(f"{q_peak[(variant, model)][s]:.0f}" for s in sorted(seeds)) + " |")
     lines += _lockstep_twins(curves, norm)

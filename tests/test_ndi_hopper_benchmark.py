@@ -116,6 +116,17 @@ def test_report_copies_each_run_and_tabulates_first_crossings_of_0_9(tmp_path):
     assert cells[5] == "20000 (held 1 of 2), not yet" and cells[6] == "80, 80"
 
 
+def test_a_best_return_just_short_of_0_9_never_reads_as_0_90(tmp_path):
+    row, ref = "off-support-relative", ndi_hopper.reference_returns("Hopper-v5")
+    short = ref.random_mean + 0.8996 * (ref.expert_mean - ref.random_mean)
+    _fake_run(tmp_path / "runs" / row / "Hopper-v5" / "made_seed0", {10000: 1000.0, 20000: short})
+    results = tmp_path / "results"
+    ndi_hopper.main(["report", str(tmp_path / "runs"), "--results", str(results)])
+    line = next(x for x in (results / "README.md").read_text().splitlines() if x.startswith(f"| {row}, made |"))
+    cells = [c.strip() for c in line.strip("|").split("|")]
+    assert cells[4] == f"{short:.0f} (0.899)" and cells[5] == "not yet"
+
+
 def test_pack_keeps_each_run_without_its_replay_buffer_and_unpack_never_goes_back(tmp_path, capsys):
     import torch
 
