@@ -286,9 +286,10 @@ def _compare_curves(first: dict[int, dict[int, float]], second: dict[int, dict[i
     """Two rows' curves (``{seed: {step: return}}``) on the evaluations every run of both reached.
 
     Returns ``None`` when either has fewer than ``min_seeds`` seeds or they share no evaluation, else
-    ``(steps, first_means, second_means, welch_p, first_to90, second_to90)``: each seed's curve mean
-    over those steps, the two-sided Welch t-test of the means (``None`` unless both have 2+ seeds),
-    and each seed's steps to 0.9 within them.
+    ``(steps, first_means, second_means, welch_p, paired_p, first_to90, second_to90)``: each seed's curve
+    mean over those steps, the two-sided Welch t-test of the means (``None`` unless both have 2+ seeds),
+    the two-sided paired t-test, seed against seed (``None`` unless both ran the same 2+ seeds), and each
+    seed's steps to 0.9 within them.
     """
     from scipy import stats
 
@@ -301,7 +302,8 @@ def _compare_curves(first: dict[int, dict[int, float]], second: dict[int, dict[i
     to90 = [[_steps_to({k: c[k] for k in steps}, norm) for _, c in sorted(row.items())] for row in (first, second)]
     welch = (stats.ttest_ind(means[0], means[1], equal_var=False).pvalue
              if len(first) > 1 and len(second) > 1 else None)
-    return steps, means[0], means[1], welch, to90[0], to90[1]
+    paired = stats.ttest_rel(means[0], means[1]).pvalue if sorted(first) == sorted(second) and len(first) > 1 else None
+    return steps, means[0], means[1], welch, paired, to90[0], to90[1]
 
 
 def _suffix_twin(curves: dict, variant: str, model: str, suffix: str) -> dict | None:
@@ -316,8 +318,6 @@ def _lockstep_twins(curves: dict, norm) -> list[str]:
     Per shared seed, the mean of its curve over the evaluations every run of both rows reached, and
     the steps to 0.9; two-sided Welch and paired t-tests of the curve means.
     """
-    from scipy import stats
-
     lines = []
     for (variant, model), lockstep in sorted(curves.items()):
         twin = _suffix_twin(curves, variant, model, LOCKSTEP)
@@ -325,8 +325,7 @@ def _lockstep_twins(curves: dict, norm) -> list[str]:
         compared = _compare_curves({s: twin[s] for s in seeds}, {s: lockstep[s] for s in seeds}, norm)
         if compared is None:
             continue
-        steps, single_means, lockstep_means, welch, single_to90, lockstep_to90 = compared
-        paired = stats.ttest_rel(single_means, lockstep_means).pvalue
+        steps, single_means, lockstep_means, welch, paired, single_to90, lockstep_to90 = compared
         lines += ["", f"Lock-step twin ({variant}, {model} against {variant.removesuffix(LOCKSTEP)}): seeds "
                   f"{', '.join(map(str, seeds))}, the {len(steps)} evaluations {steps[0]}-{steps[-1]} that every run "
                   f"reached; curve means single {', '.join(f'{m:.0f}' for m in single_means)}, lock-step "
@@ -364,15 +363,17 @@ def _lambda_f_twin(variant: str, rows) -> list[tuple[str, str]]:
 def _lambda_f_twins(curves: dict, norm) -> list[str]:
     """Table 7 on this task: each lambda-f-0.1 row against its twins at 0.005, and each adaptive-critic row
     at 0.005 against the fixed kernel's, per seed, on the evaluations that every run of both reached
-    (curve means; Welch's two-sided test where both rows have 2+ seeds)."""
+    (curve means; Welch's two-sided test where both rows have 2+ seeds, and the paired one where both ran
+    the same 2+ seeds)."""
     lines = []
     for (variant, model), row in sorted(curves.items()):
         for twin_name, differs in _lambda_f_twin(variant, {v for v, m in curves if m == model}):
             compared = _compare_curves(row, curves[(twin_name, model)], norm, min_seeds=1)
             if compared is None:
                 continue
-            steps, row_means, twin_means, welch, row_to90, twin_to90 = compared
-            welch_text = "" if welch is None else f"; Welch p = {welch:.2f}"
+            steps, row_means, twin_means, welch, paired, row_to90, twin_to90 = compared
+            welch_text = ("" if welch is None else f"; Welch p = {welch:.2f}") + (
+                "" if paired is None else f", paired p = {paired:.2f}")
             lines.append(f"| {variant}, {model} | {twin_name} | {differs} | {len(steps)} ({steps[0]}-{steps[-1]}) | "
                          + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(row), row_means)) + " | "
                          + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(curves[(twin_name, model)]), twin_means))
@@ -410,7 +411,7 @@ def _bc_pretrain_twins(curves: dict, norm) -> list[str]:
             compared = _compare_curves({seed: row[seed]}, {seed: twin[seed]}, norm, min_seeds=1)
             if compared is None:
                 continue
-            steps, (row_mean,), (twin_mean,), _, (row_to90,), (twin_to90,) = compared
+            steps, (row_mean,), (twin_mean,), _, _, (row_to90,), (twin_to90,) = compared
             pairs.append((row_mean, twin_mean))
             early = [_steps_to({k: c[seed][k] for k in steps}, norm, EARLY_LEVEL) for c in (row, twin)]
             lines.append(f"| {variant.removesuffix(BC_PRETRAIN)}, {model} | {seed} | {len(steps)} ({steps[0]}-{steps[-1]}) "
@@ -458,7 +459,7 @@ def _against_oracle(curves: dict, oracle: dict[int, dict[int, float]], norm) -> 
         compared = _compare_curves(seeds, oracle, norm)
         if compared is None:
             continue
-        steps, row_means, oracle_means, welch, row_to90, oracle_to90 = compared
+        steps, row_means, oracle_means, welch, _, row_to90, oracle_to90 = compared
         lines.append(f"| {variant}, {model} | {len(steps)} ({steps[0]}-{steps[-1]}) | "
                      f"{', '.join(f'{m:.0f}' for m in row_means)} | {', '.join(f'{m:.0f}' for m in oracle_means)} | "
                      f"{welch:.2f} | {_to90_text(row_to90)} | {_to90_text(oracle_to90)} |")
@@ -528,9 +529,10 @@ def report(args: argparse.Namespace) -> None:
               "|---|---|---|---|---|---|---|"]
     for (variant, model), seeds in sorted(curves.items()):
         last = {s: max(c) for s, c in seeds.items()}
+        best = {s: max(c.values()) for s, c in seeds.items()}
         lines.append(f"| {variant}, {model} | {len(seeds)} | {', '.join(str(last[s]) for s in sorted(seeds))} | "
                      + ", ".join(f"{seeds[s][last[s]]:.0f}" for s in sorted(seeds)) + " | "
-                     + ", ".join(f"{max(seeds[s].values()):.0f} ({_fraction_text(norm(max(seeds[s].values())))})" for s in sorted(seeds))
+                     + ", ".join(f"{best[s]:.0f} ({_fraction_text(norm(best[s]))})" for s in sorted(seeds))
                      + " | " + ", ".join(_to90_held_text(seeds[s], norm) for s in sorted(seeds))
                      + " | " + ", ".join(f"{q_peak[(variant, model)][s]:.0f}" for s in sorted(seeds)) + " |")
     lines += _lockstep_twins(curves, norm)

@@ -70,6 +70,8 @@ def test_table7_rows_are_set_beside_their_twins_at_the_papers_weight_and_the_cri
     cells = rows[(f"{adaptive}, made", base)]
     assert cells[2].startswith("weight and critic") and cells[3] == "3 (10-30)"
     assert cells[4] == "s1 93, s2 100" and cells[5].startswith("s1 327, s2 253; Welch p = ")
+    # both rows ran seeds 1 and 2: the paired test too (gaps -233 and -153, t = -4.83 on 1 degree of freedom)
+    assert cells[5].endswith(", paired p = 0.13")
     assert cells[6:] == ["not yet, not yet", "20, 30"]
     assert ndi_hopper._lambda_f_twins({(adaptive, "made"): curves[(adaptive, "made")]}, norm=abs) == []
     # with the adaptive critic's own row at 0.005: the 0.1 row beside both twins, and that row beside the fixed one
@@ -96,21 +98,26 @@ def _fake_run(run: Path, returns: dict[int, float]) -> None:
     (run / "reward_diagnostic.md").write_text("# reward diagnostic\n")
 
 
+def _report_cells(runs: Path, results: Path, row: str) -> list[str]:
+    """Run the report on ``runs`` and return the cells of ``row``'s MADE line in its first table."""
+    ndi_hopper.main(["report", str(runs), "--results", str(results)])
+    line = next(x for x in (results / "README.md").read_text().splitlines() if x.startswith(f"| {row}, made |"))
+    return [c.strip() for c in line.strip("|").split("|")]
+
+
 def test_report_copies_each_run_and_tabulates_first_crossings_of_0_9(tmp_path):
     row, ref = "off-support-relative", ndi_hopper.reference_returns("Hopper-v5")
     at90 = ref.random_mean + 0.9 * (ref.expert_mean - ref.random_mean)
     _fake_run(tmp_path / "runs" / row / "Hopper-v5" / "made_seed0", {10000: 1000.0, 20000: at90 + 1, 30000: 500.0})
     _fake_run(tmp_path / "runs" / row / "Hopper-v5" / "made_seed1", {10000: 1000.0, 20000: 1010.0})
     results = tmp_path / "results"
-    ndi_hopper.main(["report", str(tmp_path / "runs"), "--results", str(results)])
+    cells = _report_cells(tmp_path / "runs", results, row)
     for seed in (0, 1):
         copied = results / "curves" / f"{row}_made_seed{seed}"
         # the reward diagnostic and the overrides travel with the curves: the results page quotes them
         assert (copied / "reward_diagnostic.md").read_text() == "# reward diagnostic\n"
         assert (copied / "overrides.yaml").exists() and (copied / "eval" / "return.csv").exists()
     # the first table's row (the oracle's table, from the committed oracle curves, has one too)
-    line = next(x for x in (results / "README.md").read_text().splitlines() if x.startswith(f"| {row}, made |"))
-    cells = [c.strip() for c in line.strip("|").split("|")]
     assert cells[1:4] == ["2", "30000, 20000", "500, 1010"]
     # first crossing, and seed 0 fell back below 0.9 at 30000; peak Q = -min(actor loss)
     assert cells[5] == "20000 (held 1 of 2), not yet" and cells[6] == "80, 80"
@@ -120,10 +127,7 @@ def test_a_best_return_just_short_of_0_9_never_reads_as_0_90(tmp_path):
     row, ref = "off-support-relative", ndi_hopper.reference_returns("Hopper-v5")
     short = ref.random_mean + 0.8996 * (ref.expert_mean - ref.random_mean)
     _fake_run(tmp_path / "runs" / row / "Hopper-v5" / "made_seed0", {10000: 1000.0, 20000: short})
-    results = tmp_path / "results"
-    ndi_hopper.main(["report", str(tmp_path / "runs"), "--results", str(results)])
-    line = next(x for x in (results / "README.md").read_text().splitlines() if x.startswith(f"| {row}, made |"))
-    cells = [c.strip() for c in line.strip("|").split("|")]
+    cells = _report_cells(tmp_path / "runs", tmp_path / "results", row)
     assert cells[4] == f"{short:.0f} (0.899)" and cells[5] == "not yet"
 
 
