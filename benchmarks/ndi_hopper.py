@@ -4,9 +4,9 @@ Issue 15 asks NDI+MADE and NDI+EBM on Hopper-v5 (1 demonstration, 3 seeds) to re
 normalised score; the accelerations that stay within NDI's objective (BC pretraining, Table 8;
 expert replay, ``expert_replay.fraction``) are reported as their own rows. Each run is
 ``examples/ndi_sac.py`` with the overrides of its row; this script writes their commands, and
-``report`` copies the run folders' evaluation curves into the results folder (so they survive
-the machine), then writes the return and normalised-score table, the steps to 0.9 beside the
-paper's Table 9, and a plot::
+``report`` copies the run folders' evaluation curves (and a finished run's final evaluation,
+``final_evaluation.json``) into the results folder (so they survive the machine), then writes
+the return and normalised-score table, the steps to 0.9 beside the paper's Table 9, and a plot::
 
     python benchmarks/ndi_hopper.py command --variant expert-replay --seed 0 --out /root/runs/ndi_hopper
     python benchmarks/ndi_hopper.py command --variant expert-replay+off-support-relative+lockstep --seed 0 1 2 \\
@@ -23,6 +23,7 @@ as they got; the table says so. The table reads the curves already committed und
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import shlex
 import sys
@@ -39,9 +40,12 @@ from torchrl_ndi.atomic_io import atomic_write_text  # noqa: E402
 from torchrl_ndi.experts import reference_returns  # noqa: E402
 from torchrl_ndi.metrics import evaluations_held, steps_to_threshold  # noqa: E402
 from torchrl_ndi.sweeps.report import read_scalar_csv  # noqa: E402
+from torchrl_ndi.sweeps.runner import read_final_result  # noqa: E402
 from torchrl_ndi.training import (checkpoint_frames, load_run_config, lockstep_seed_dirs, pack_run,  # noqa: E402
                                   register_lockstep_resolver, unpack_runs)
 
+#: A finished run's final evaluation, copied beside its curves by ``report``.
+FINAL_EVALUATION = "final_evaluation.json"
 #: The oracle's committed curves: ``<env>/ours/seed<N>/eval/return.csv`` (``benchmarks/learner_vs_sb3.py``).
 ORACLE_CURVES = ROOT / "benchmarks" / "results" / "learner_vs_sb3" / "curves"
 #: Row-name parts that mark an acceleration (a row of its own, never compared as plain NDI).
@@ -466,14 +470,25 @@ def _against_oracle(curves: dict, oracle: dict[int, dict[int, float]], norm) -> 
     return lines
 
 
+def _copy_final_evaluation(run: Path, dest: Path) -> None:
+    """``dest/final_evaluation.json``: the scalars of a finished run's ``final_policy.pt`` (its final
+    return and, with a shipped expert, the normalised imitation KL of the paper's Tables 6-7), so they
+    outlive the run folder; nothing for a run that has not finished."""
+    final = run / "final_policy.pt"
+    if final.is_file():
+        atomic_write_text(json.dumps(read_final_result(final), indent=2, sort_keys=True) + "\n",
+                          dest / FINAL_EVALUATION)
+
+
 def report(args: argparse.Namespace) -> None:
     out, results = Path(args.out), Path(args.results)
     ref = reference_returns(args.env)
     runs = _runs(out, args.env)
     for (variant, model), seeds in runs.items():
         for seed, run in seeds.items():
-            copy_run_curves(run, results / "curves" / f"{variant}_{model}_seed{seed}", CURVES,
-                            extra_files=(".hydra/overrides.yaml", "reward_diagnostic.md"))
+            dest = results / "curves" / f"{variant}_{model}_seed{seed}"
+            copy_run_curves(run, dest, CURVES, extra_files=(".hydra/overrides.yaml", "reward_diagnostic.md"))
+            _copy_final_evaluation(run, dest)
     # the table reads the committed copies, so runs of earlier sessions (whose folders are gone)
     # stay in it beside the ones just copied
     curves: dict[tuple[str, str], dict[int, dict[int, float]]] = {}

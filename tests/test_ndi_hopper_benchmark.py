@@ -123,6 +123,25 @@ def test_report_copies_each_run_and_tabulates_first_crossings_of_0_9(tmp_path):
     assert cells[5] == "20000 (held 1 of 2), not yet" and cells[6] == "80, 80"
 
 
+def test_report_keeps_a_finished_runs_final_evaluation_and_none_for_an_unfinished_one(tmp_path):
+    import json
+
+    import torch
+
+    row = "off-support-relative"
+    for seed, last in ((0, 1500.0), (1, 1400.0)):
+        _fake_run(tmp_path / "runs" / row / "Hopper-v5" / f"made_seed{seed}", {10000: 1000.0, 20000: last})
+    # seed 0 finished: the example's final evaluation, beside the actor's weights
+    torch.save({"actor": {"w": torch.zeros(3)}, "frames": 20000, "eval_return": 1498.5,
+                "imitation_kl_normalized": torch.tensor(0.25)},
+               tmp_path / "runs" / row / "Hopper-v5" / "made_seed0" / "final_policy.pt")
+    results = tmp_path / "results"
+    _report_cells(tmp_path / "runs", results, row)
+    final = json.loads((results / "curves" / f"{row}_made_seed0" / ndi_hopper.FINAL_EVALUATION).read_text())
+    assert final == {"frames": 20000, "eval_return": 1498.5, "imitation_kl_normalized": 0.25}
+    assert not (results / "curves" / f"{row}_made_seed1" / ndi_hopper.FINAL_EVALUATION).exists()
+
+
 def test_a_best_return_just_short_of_0_9_never_reads_as_0_90(tmp_path):
     row, ref = "off-support-relative", ndi_hopper.reference_returns("Hopper-v5")
     short = ref.random_mean + 0.8996 * (ref.expert_mean - ref.random_mean)
