@@ -473,7 +473,8 @@ def _against_oracle(curves: dict, oracle: dict[int, dict[int, float]], norm) -> 
 def _copy_final_evaluation(run: Path, dest: Path) -> None:
     """``dest/final_evaluation.json``: the scalars of a finished run's ``final_policy.pt`` (its final
     return and, with a shipped expert, the normalised imitation KL of the paper's Tables 6-7), so they
-    outlive the run folder; nothing for a run that has not finished."""
+    outlive the run folder; nothing for a run that has not finished. Its ``frames`` says which end it
+    evaluated: a run resumed to a larger budget rewrites the file when it reaches the new end."""
     final = run / "final_policy.pt"
     if final.is_file():
         atomic_write_text(json.dumps(read_final_result(final), indent=2, sort_keys=True) + "\n",
