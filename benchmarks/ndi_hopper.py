@@ -28,6 +28,7 @@ import math
 import shlex
 import sys
 from pathlib import Path
+from typing import NamedTuple
 
 import gymnasium as gym
 
@@ -218,7 +219,7 @@ ROW_CRITIC = "reward.critic=fixed"
 #: level with 25 demonstrations; the rows are NDI+MADE then NDI+EBM).
 PAPER_TABLE9 = {"made": "0.8M +- 0.2M", "ebm": "0.5M +- 0.1M"}
 PAPER_TABLE9_NOTE = "env steps to expert level with 25 demonstrations (appendix, Table 9)"
-CURVES = ("eval/return.csv", "eval/imitation_return.csv", "eval/episode_length.csv", "train/loss_actor.csv", "train/alpha.csv", "train/fps.csv",
+CURVES = ("eval/return.csv", "eval/return_std.csv", "eval/imitation_return.csv", "eval/episode_length.csv", "train/loss_actor.csv", "train/alpha.csv", "train/fps.csv",
           "train/mi_estimate.csv", "eval/share_above_expert_max.csv", "eval/log_q_z_tail.csv", "eval/log_q_z_median.csv",
           "train/episode_length.csv", "train/episode_return.csv", "train/episodes.csv")
 
@@ -285,15 +286,26 @@ def _to90_text(to90: list[int | None]) -> str:
     return ", ".join("not yet" if t is None else str(t) for t in to90)
 
 
+class CurveComparison(NamedTuple):
+    """Two rows' curves on the evaluations every run of both reached (:func:`_compare_curves`)."""
+
+    steps: list[int]
+    first_means: list[float]
+    second_means: list[float]
+    welch_p: float | None
+    paired_p: float | None
+    first_to90: list[int | None]
+    second_to90: list[int | None]
+
+
 def _compare_curves(first: dict[int, dict[int, float]], second: dict[int, dict[int, float]], norm,
-                    min_seeds: int = 2):
+                    min_seeds: int = 2) -> CurveComparison | None:
     """Two rows' curves (``{seed: {step: return}}``) on the evaluations every run of both reached.
 
     Returns ``None`` when either has fewer than ``min_seeds`` seeds or they share no evaluation, else
-    ``(steps, first_means, second_means, welch_p, paired_p, first_to90, second_to90)``: each seed's curve
-    mean over those steps, the two-sided Welch t-test of the means (``None`` unless both have 2+ seeds),
-    the two-sided paired t-test, seed against seed (``None`` unless both ran the same 2+ seeds), and each
-    seed's steps to 0.9 within them.
+    each seed's curve mean over those steps, the two-sided Welch t-test of the means (``None`` unless
+    both have 2+ seeds), the two-sided paired t-test, seed against seed (``None`` unless both ran the
+    same 2+ seeds), and each seed's steps to 0.9 within them.
     """
     from scipy import stats
 
@@ -307,7 +319,7 @@ def _compare_curves(first: dict[int, dict[int, float]], second: dict[int, dict[i
     welch = (stats.ttest_ind(means[0], means[1], equal_var=False).pvalue
              if len(first) > 1 and len(second) > 1 else None)
     paired = stats.ttest_rel(means[0], means[1]).pvalue if sorted(first) == sorted(second) and len(first) > 1 else None
-    return steps, means[0], means[1], welch, paired, to90[0], to90[1]
+    return CurveComparison(steps, means[0], means[1], welch, paired, to90[0], to90[1])
 
 
 def _suffix_twin(curves: dict, variant: str, model: str, suffix: str) -> dict | None:
@@ -326,15 +338,15 @@ def _lockstep_twins(curves: dict, norm) -> list[str]:
     for (variant, model), lockstep in sorted(curves.items()):
         twin = _suffix_twin(curves, variant, model, LOCKSTEP)
         seeds = sorted(set(lockstep) & set(twin)) if twin else []
-        compared = _compare_curves({s: twin[s] for s in seeds}, {s: lockstep[s] for s in seeds}, norm)
-        if compared is None:
+        c = _compare_curves({s: twin[s] for s in seeds}, {s: lockstep[s] for s in seeds}, norm)
+        if c is None:
             continue
-        steps, single_means, lockstep_means, welch, paired, single_to90, lockstep_to90 = compared
         lines += ["", f"Lock-step twin ({variant}, {model} against {variant.removesuffix(LOCKSTEP)}): seeds "
-                  f"{', '.join(map(str, seeds))}, the {len(steps)} evaluations {steps[0]}-{steps[-1]} that every run "
-                  f"reached; curve means single {', '.join(f'{m:.0f}' for m in single_means)}, lock-step "
-                  f"{', '.join(f'{m:.0f}' for m in lockstep_means)} (Welch p = {welch:.2f}, paired p = {paired:.2f}); "
-                  f"steps to 0.9 single {_to90_text(single_to90)}, lock-step {_to90_text(lockstep_to90)}."]
+                  f"{', '.join(map(str, seeds))}, the {len(c.steps)} evaluations {c.steps[0]}-{c.steps[-1]} that every "
+                  f"run reached; curve means single {', '.join(f'{m:.0f}' for m in c.first_means)}, lock-step "
+                  f"{', '.join(f'{m:.0f}' for m in c.second_means)} (Welch p = {c.welch_p:.2f}, paired p = "
+                  f"{c.paired_p:.2f}); steps to 0.9 single {_to90_text(c.first_to90)}, lock-step "
+                  f"{_to90_text(c.second_to90)}."]
     return lines
 
 
@@ -372,16 +384,15 @@ def _lambda_f_twins(curves: dict, norm) -> list[str]:
     lines = []
     for (variant, model), row in sorted(curves.items()):
         for twin_name, differs in _lambda_f_twin(variant, {v for v, m in curves if m == model}):
-            compared = _compare_curves(row, curves[(twin_name, model)], norm, min_seeds=1)
-            if compared is None:
+            c = _compare_curves(row, curves[(twin_name, model)], norm, min_seeds=1)
+            if c is None:
                 continue
-            steps, row_means, twin_means, welch, paired, row_to90, twin_to90 = compared
-            welch_text = ("" if welch is None else f"; Welch p = {welch:.2f}") + (
-                "" if paired is None else f", paired p = {paired:.2f}")
-            lines.append(f"| {variant}, {model} | {twin_name} | {differs} | {len(steps)} ({steps[0]}-{steps[-1]}) | "
-                         + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(row), row_means)) + " | "
-                         + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(curves[(twin_name, model)]), twin_means))
-                         + f"{welch_text} | {_to90_text(row_to90)} | {_to90_text(twin_to90)} |")
+            tests_text = ("" if c.welch_p is None else f"; Welch p = {c.welch_p:.2f}") + (
+                "" if c.paired_p is None else f", paired p = {c.paired_p:.2f}")
+            lines.append(f"| {variant}, {model} | {twin_name} | {differs} | {len(c.steps)} ({c.steps[0]}-{c.steps[-1]}) | "
+                         + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(row), c.first_means)) + " | "
+                         + ", ".join(f"s{s} {m:.0f}" for s, m in zip(sorted(curves[(twin_name, model)]), c.second_means))
+                         + f"{tests_text} | {_to90_text(c.first_to90)} | {_to90_text(c.second_to90)} |")
     if not lines:
         return []
     return ["", "## Table 7: lambda_f = 0.1 against the paper's 0.005, and the critic", "",
@@ -412,14 +423,15 @@ def _bc_pretrain_twins(curves: dict, norm) -> list[str]:
         twin = _suffix_twin(curves, variant, model, BC_PRETRAIN)
         pairs = []
         for seed in sorted(set(row) & set(twin or {})):
-            compared = _compare_curves({seed: row[seed]}, {seed: twin[seed]}, norm, min_seeds=1)
-            if compared is None:
+            c = _compare_curves({seed: row[seed]}, {seed: twin[seed]}, norm, min_seeds=1)
+            if c is None:
                 continue
-            steps, (row_mean,), (twin_mean,), _, _, (row_to90,), (twin_to90,) = compared
+            row_mean, twin_mean = c.first_means[0], c.second_means[0]
             pairs.append((row_mean, twin_mean))
-            early = [_steps_to({k: c[seed][k] for k in steps}, norm, EARLY_LEVEL) for c in (row, twin)]
-            lines.append(f"| {variant.removesuffix(BC_PRETRAIN)}, {model} | {seed} | {len(steps)} ({steps[0]}-{steps[-1]}) "
-                         f"| {row_mean:.0f} | {twin_mean:.0f} | {_to90_text(early)} | {_to90_text([row_to90, twin_to90])} |")
+            early = [_steps_to({k: r[seed][k] for k in c.steps}, norm, EARLY_LEVEL) for r in (row, twin)]
+            lines.append(f"| {variant.removesuffix(BC_PRETRAIN)}, {model} | {seed} | {len(c.steps)} "
+                         f"({c.steps[0]}-{c.steps[-1]}) | {row_mean:.0f} | {twin_mean:.0f} | {_to90_text(early)} | "
+                         f"{_to90_text(c.first_to90 + c.second_to90)} |")
         if len(pairs) > 1:
             gaps = [r - t for r, t in pairs]
             p = stats.ttest_rel(*zip(*pairs)).pvalue
@@ -460,13 +472,12 @@ def _against_oracle(curves: dict, oracle: dict[int, dict[int, float]], norm) -> 
     for (variant, model), seeds in sorted(curves.items()):
         if any(variant.startswith(a) or f"+{a}" in variant for a in ACCELERATIONS):
             continue
-        compared = _compare_curves(seeds, oracle, norm)
-        if compared is None:
+        c = _compare_curves(seeds, oracle, norm)
+        if c is None:
             continue
-        steps, row_means, oracle_means, welch, _, row_to90, oracle_to90 = compared
-        lines.append(f"| {variant}, {model} | {len(steps)} ({steps[0]}-{steps[-1]}) | "
-                     f"{', '.join(f'{m:.0f}' for m in row_means)} | {', '.join(f'{m:.0f}' for m in oracle_means)} | "
-                     f"{welch:.2f} | {_to90_text(row_to90)} | {_to90_text(oracle_to90)} |")
+        lines.append(f"| {variant}, {model} | {len(c.steps)} ({c.steps[0]}-{c.steps[-1]}) | "
+                     f"{', '.join(f'{m:.0f}' for m in c.first_means)} | {', '.join(f'{m:.0f}' for m in c.second_means)} | "
+                     f"{c.welch_p:.2f} | {_to90_text(c.first_to90)} | {_to90_text(c.second_to90)} |")
     return lines
 
 

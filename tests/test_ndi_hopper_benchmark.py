@@ -136,7 +136,7 @@ def test_report_keeps_a_finished_runs_final_evaluation_and_none_for_an_unfinishe
                 "imitation_kl_normalized": torch.tensor(0.25)},
                tmp_path / "runs" / row / "Hopper-v5" / "made_seed0" / "final_policy.pt")
     results = tmp_path / "results"
-    _report_cells(tmp_path / "runs", results, row)
+    ndi_hopper.main(["report", str(tmp_path / "runs"), "--results", str(results)])
     final = json.loads((results / "curves" / f"{row}_made_seed0" / ndi_hopper.FINAL_EVALUATION).read_text())
     assert final == {"frames": 20000, "eval_return": 1498.5, "imitation_kl_normalized": 0.25}
     assert not (results / "curves" / f"{row}_made_seed1" / ndi_hopper.FINAL_EVALUATION).exists()
